@@ -1,0 +1,33 @@
+# mjswarm: `make demo` runs the paper's 3D case study and renders its video;
+# `make test` runs the default test suite. Both create .venv when it is missing.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-stamp
+export MUJOCO_GL ?= egl
+
+.PHONY: demo test test-slow bench videos figures clean
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[test,plots]'
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/mjswarm run paper-3d --out runs/paper-3d --video videos/paper-3d.mp4
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+test-slow: $(STAMP)
+	$(BIN)/python -m pytest -m slow
+
+bench: $(STAMP)
+	$(BIN)/python scripts/bench.py
+
+videos: $(STAMP)
+	$(BIN)/python scripts/render_videos.py
+
+clean:
+	rm -rf $(VENV) runs build *.egg-info

@@ -1,0 +1,118 @@
+"""Parameters of the paper's swarm controller, Table I defaults, as frozen dataclasses.
+
+Every field that the paper's text and the authors' code disagree on defaults to the
+paper's text; the code's value is reachable by setting the field (see docs/paper-choices.md).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ..errors import ConfigError, require_choice, require_length, require_positive, require_finite
+
+
+def _t3(v):
+    return tuple(float(x) for x in v) if isinstance(v, (list, tuple)) else v
+
+
+@dataclass(frozen=True)
+class SwarmGains:
+    """Table I of the paper plus the physical-world additions (marked 'mjswarm')."""
+
+    r_d: float = 2.0                                  # detection range (m), Eq. 4, 11, 20
+    r_s: float = 1.0                                  # safety range (m), Eq. 10, 18
+    K_p: tuple[float, float, float] = (3.0, 3.0, 3.0)  # Eq. 8 (code, planar: (1, 1.5, 1))
+    K_v: tuple[float, float, float] = (5.0, 5.0, 5.0)  # Eq. 8
+    k_c1: float = 10.0                                # Eq. 9
+    k_c2: float = 1.0                                 # Eq. 9
+    k_v: tuple[float, float, float] = (0.1, 0.5, 0.1)  # Eq. 13 (k_x^o, k_y^o, k_z^o)
+    k_r: float = 0.5                                  # Eq. 15 / 22
+    k_o1: float = 5.0                                 # Eq. 19
+    k_o2: float = 1.0                                 # Eq. 19
+    fov_deg: float = 60.0                             # theta_FOV, Eq. 12 / 21 (planar code: 100)
+    u_max: float = 6.0                                # mjswarm: |u_i| bound (m/s^2), Eq. 27
+    # mjswarm: bound of the Eq. 10 term near ||p_ij|| = r_s (and inside it), m/s^2
+    collision_u_max: float = 6.0
+    # mjswarm: the omnidirectional guard (r_s sphere) around obstacles and buildings
+    guard: bool = True
+    guard_gain: float = 4.0
+    # mjswarm: literal-paper switches
+    velocity_mode: str = "relative"                   # Eq. 8: 'relative' (text) | 'absolute' (code)
+    collision_neighbours: str = "safety"              # Alg. 2: 'safety' (||p_ij||<r_s) | 'detection' (Eq. 4) | 'all' (code)
+
+    def __post_init__(self) -> None:
+        for name in ("K_p", "K_v", "k_v"):
+            object.__setattr__(self, name, _t3(getattr(self, name)))
+            require_length(f"gains.{name}", getattr(self, name), 3)
+            require_positive(f"gains.{name}", getattr(self, name))
+        for name in ("r_d", "r_s", "k_c1", "k_r", "k_o1", "u_max", "collision_u_max", "guard_gain"):
+            require_positive(f"gains.{name}", getattr(self, name))
+        for name in ("k_c2", "k_o2"):
+            require_positive(f"gains.{name}", getattr(self, name), allow_zero=True)
+        if not 0 < self.fov_deg <= 180:
+            raise ConfigError(f"gains.fov_deg must be in (0, 180], got {self.fov_deg!r}")
+        if not self.r_d > self.r_s:
+            raise ConfigError(f"gains.r_d={self.r_d} must exceed gains.r_s={self.r_s} (Eq. 18 divides by r_d - r_s)")
+        require_choice("gains.velocity_mode", self.velocity_mode, ("relative", "absolute"))
+        require_choice("gains.collision_neighbours", self.collision_neighbours, ("safety", "detection", "all"))
+
+
+@dataclass(frozen=True)
+class LloydParams:
+    """Algorithm 1 (probabilistic generalized Lloyd)."""
+
+    samples: int = 2000          # S_num per iteration
+    iterations: int = 300
+    alpha: tuple[float, float] = (0.01, 0.99)   # alpha1, alpha2
+    beta: tuple[float, float] = (0.01, 0.99)    # beta1, beta2
+    z_sigma: float = 0.0         # 3D: z ~ Normal(0, z_sigma) about the barrier plane; 0 = planar Q
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "alpha", tuple(float(a) for a in self.alpha))
+        object.__setattr__(self, "beta", tuple(float(b) for b in self.beta))
+        for name in ("samples", "iterations"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise ConfigError(f"lloyd.{name} must be a positive integer, got {v!r}")
+        for name in ("alpha", "beta"):
+            v = getattr(self, name)
+            require_length(f"lloyd.{name}", v, 2)
+            if abs(v[0] + v[1] - 1.0) > 1e-9 or v[1] <= 0:
+                raise ConfigError(f"lloyd.{name} must satisfy {name}1 + {name}2 = 1 and {name}2 > 0, got {v!r}")
+        require_positive("lloyd.z_sigma", self.z_sigma, allow_zero=True)
+
+
+@dataclass(frozen=True)
+class BarrierParams:
+    """The moving barrier region Q: a rectangle in the xy plane at altitude origin[2]."""
+
+    origin: tuple[float, float, float] = (0.0, 0.0, 5.0)   # corner (x0, y0, z) at t = 0
+    size: tuple[float, float] = (10.0, 20.0)               # (x extent, y extent)
+    velocity: tuple[float, float, float] = (1.0, 0.0, 0.0)  # m/s
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "origin", _t3(self.origin))
+        object.__setattr__(self, "velocity", _t3(self.velocity))
+        object.__setattr__(self, "size", tuple(float(s) for s in self.size))
+        require_length("barrier.origin", self.origin, 3)
+        require_length("barrier.velocity", self.velocity, 3)
+        require_length("barrier.size", self.size, 2)
+        require_positive("barrier.size", self.size)
+
+
+@dataclass(frozen=True)
+class FormationChangeParams:
+    """Formation change before, and recovery after, the narrow pathway.
+
+    mode: 'geometry' (mjswarm: squeeze target y into the pathway, keeping r_s plus the
+    cage radius from the walls), 'literal' (the code: y <- y/2 + 5 at every control step),
+    'once' (y/2 + 5 applied once), or 'off'.
+    """
+
+    mode: str = "geometry"
+    trigger_distance: float = 15.0    # m before the buildings' near end (x = 50)
+    margin: float = 0.0               # extra wall clearance (m) on top of r_s + cage radius
+
+    def __post_init__(self) -> None:
+        require_choice("formation_change.mode", self.mode, ("geometry", "literal", "once", "off"))
+        require_positive("formation_change.trigger_distance", self.trigger_distance, allow_zero=True)
+        require_finite("formation_change.margin", self.margin)
