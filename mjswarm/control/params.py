@@ -34,26 +34,46 @@ class SwarmGains:
     collision_u_max: float = 6.0
     # mjswarm: the omnidirectional guard (r_s sphere) around obstacles and buildings
     guard: bool = True
-    guard_gain: float = 4.0
+    guard_gain: float = 8.0                           # m/s^2 at contact (linear from 0 at r_s cage clearance)
+    # mjswarm: literal-paper switches
+    guard_damping: float = 4.0                        # mjswarm: guard damping on the approach speed (1/s)
+    # mjswarm: clip ||p_i - c_i|| in Eq. 8 to this length (m); 0 = off (the paper)
+    formation_error_max: float = 0.0
+    # mjswarm: below this speed (m/s) the heading of Eq. 12 / 21 is the barrier's direction of motion
+    heading_min_speed: float = 0.05
+    # mjswarm: Eq. 27 bound: 'priority' (collision + guard first, formation + Eq. 19 in the rest)
+    #   | 'avoidance' (all avoidance first, formation in the rest) | 'sum' (clip the sum)
+    saturation: str = "priority"
     # mjswarm: literal-paper switches
     velocity_mode: str = "relative"                   # Eq. 8: 'relative' (text) | 'absolute' (code)
-    collision_neighbours: str = "safety"              # Alg. 2: 'safety' (||p_ij||<r_s) | 'detection' (Eq. 4) | 'all' (code)
+    collision_neighbours: str = "detection"           # Alg. 2 over: 'detection' (Eq. 4, ||p_ij||<r_d) | 'safety' (Alg. 2's ||p_ij||<r_s) | 'all' (code)
+    # mjswarm: a UAV whose centre is below this altitude (m) ignores Eq. 9-10 (still on or near the ground;
+    # the code's analogue: only near the flight altitude)
+    collision_min_altitude: float = 1.0
+    fov_rule: str = "bearing"                         # Eq. 12: 'bearing' (atan2, wrapped) | 'paper' (atan, 'or' z-clause) | 'code' (atan)
+    alpha_rule: str = "surface"                       # Eq. 18: 'surface' (surface distance, pi/2 inside r_s) | 'literal' (centre, 0 inside r_s)
+    obstacle_sum: str = "detected"                    # Eq. 19: 'detected' | 'all' (every obstacle once one is detected: text and code)
 
     def __post_init__(self) -> None:
         for name in ("K_p", "K_v", "k_v"):
             object.__setattr__(self, name, _t3(getattr(self, name)))
             require_length(f"gains.{name}", getattr(self, name), 3)
             require_positive(f"gains.{name}", getattr(self, name))
-        for name in ("r_d", "r_s", "k_c1", "k_r", "k_o1", "u_max", "collision_u_max", "guard_gain"):
+        for name in ("r_d", "r_s", "k_c1", "k_r", "k_o1", "u_max", "collision_u_max", "guard_gain",
+                     "heading_min_speed"):
             require_positive(f"gains.{name}", getattr(self, name))
-        for name in ("k_c2", "k_o2"):
+        for name in ("k_c2", "k_o2", "guard_damping", "formation_error_max", "collision_min_altitude"):
             require_positive(f"gains.{name}", getattr(self, name), allow_zero=True)
         if not 0 < self.fov_deg <= 180:
             raise ConfigError(f"gains.fov_deg must be in (0, 180], got {self.fov_deg!r}")
         if not self.r_d > self.r_s:
             raise ConfigError(f"gains.r_d={self.r_d} must exceed gains.r_s={self.r_s} (Eq. 18 divides by r_d - r_s)")
         require_choice("gains.velocity_mode", self.velocity_mode, ("relative", "absolute"))
-        require_choice("gains.collision_neighbours", self.collision_neighbours, ("safety", "detection", "all"))
+        require_choice("gains.collision_neighbours", self.collision_neighbours, ("detection", "safety", "all"))
+        require_choice("gains.fov_rule", self.fov_rule, ("bearing", "paper", "code"))
+        require_choice("gains.alpha_rule", self.alpha_rule, ("surface", "literal"))
+        require_choice("gains.obstacle_sum", self.obstacle_sum, ("detected", "all"))
+        require_choice("gains.saturation", self.saturation, ("priority", "avoidance", "sum"))
 
 
 @dataclass(frozen=True)
@@ -111,8 +131,11 @@ class FormationChangeParams:
     mode: str = "geometry"
     trigger_distance: float = 15.0    # m before the buildings' near end (x = 50)
     margin: float = 0.0               # extra wall clearance (m) on top of r_s + cage radius
+    # 'geometry' only: 'cvt' (Alg. 1 re-run in the shrunk pathway rectangle) | 'scale' (affine y-scaling)
+    layout: str = "cvt"
 
     def __post_init__(self) -> None:
         require_choice("formation_change.mode", self.mode, ("geometry", "literal", "once", "off"))
+        require_choice("formation_change.layout", self.layout, ("cvt", "scale"))
         require_positive("formation_change.trigger_distance", self.trigger_distance, allow_zero=True)
         require_finite("formation_change.margin", self.margin)

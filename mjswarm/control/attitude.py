@@ -1,0 +1,200 @@
+"""Attitude loop: the paper's auxiliary input u_i (Eq. 2-3) -> rotor thrusts of Eq. 1.
+
+Chain, for all N drones at once (arrays shaped (N, ...)):
+
+1. desired force ``F = m (u + g k)`` (inverting u_i = U_i^F / m_i - g k of Eq. 1-3),
+   with the **tilt limit** and thrust limits applied (:func:`limit_force`);
+2. collective thrust ``T = F . b3`` along the *current* body z axis b3, and a desired
+   attitude ``R_d = [b1_d, b2_d, b3_d]`` with ``b3_d = F / |F|`` and the heading from the
+   yaw setpoint;
+3. geometric attitude control on SO(3) (Lee, Leok and McClamroch, "Geometric tracking
+   control of a quadrotor UAV on SE(3)", CDC 2010)::
+
+       e_R = 1/2 vee(R_d^T R - R^T R_d),   e_W = W - R^T R_d W_d   (W_d = 0 here)
+       tau = J (-k_R e_R - k_W e_W) + W x J W
+
+   (gains normalised by the inertia J, so k_R, k_W are rad/s^2 per rad and per rad/s);
+4. rotor thrusts from (T, tau) through the allocation matrix with the saturation
+   policy of :meth:`mjswarm.control.mixer.Mixer.allocate` (collective thrust and
+   roll/pitch before yaw).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConfigError, require_length, require_positive
+from ..model.airframe import GRAVITY, Airframe
+from .mixer import Mixer
+
+
+def _t3(v):
+    return tuple(float(x) for x in v) if isinstance(v, (list, tuple, np.ndarray)) else v
+
+
+@dataclass(frozen=True)
+class AttitudeGains:
+    """Gains and limits of the attitude loop (frozen; defaults tuned for the default Airframe).
+
+    Attributes:
+      k_R: attitude gains (roll, pitch, yaw), rad/s^2 per rad of e_R (multiplied by J).
+      k_W: angular-rate gains (roll, pitch, yaw), rad/s^2 per rad/s of e_W.
+      tilt_max_deg: largest angle between the desired thrust and the vertical.
+      max_collective: commanded collective thrust cap as a fraction of 4 f_max; the
+        rest is headroom for roll/pitch torque.
+      min_collective: collective floor as a fraction of 4 f_max, so attitude control
+        keeps authority when u asks for free fall.
+    """
+
+    k_R: tuple[float, float, float] = (300.0, 300.0, 60.0)
+    k_W: tuple[float, float, float] = (34.0, 34.0, 14.0)
+    tilt_max_deg: float = 35.0
+    max_collective: float = 0.85
+    min_collective: float = 0.08
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "k_R", _t3(self.k_R))
+        object.__setattr__(self, "k_W", _t3(self.k_W))
+        require_length("attitude.k_R", self.k_R, 3)
+        require_length("attitude.k_W", self.k_W, 3)
+        require_positive("attitude.k_R", self.k_R)
+        require_positive("attitude.k_W", self.k_W)
+        require_positive("attitude.tilt_max_deg", self.tilt_max_deg)
+        if not self.tilt_max_deg < 80.0:
+            raise ConfigError(f"attitude.tilt_max_deg must be < 80, got {self.tilt_max_deg!r}")
+        require_positive("attitude.max_collective", self.max_collective)
+        require_positive("attitude.min_collective", self.min_collective, allow_zero=True)
+        if not (self.min_collective < self.max_collective <= 1.0):
+            raise ConfigError(
+                f"attitude: need 0 <= min_collective < max_collective <= 1, got "
+                f"min_collective={self.min_collective!r}, max_collective={self.max_collective!r}")
+
+
+# ---------------------------------------------------------------------- SO(3) helpers
+def quat_to_mat(q: np.ndarray) -> np.ndarray:
+    """(N, 4) unit quaternions (w, x, y, z) -> (N, 3, 3) rotation matrices (body -> world)."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
+    R = np.empty((q.shape[0], 3, 3))
+    R[:, 0, 0] = 1 - 2 * (yy + zz)
+    R[:, 0, 1] = 2 * (xy - wz)
+    R[:, 0, 2] = 2 * (xz + wy)
+    R[:, 1, 0] = 2 * (xy + wz)
+    R[:, 1, 1] = 1 - 2 * (xx + zz)
+    R[:, 1, 2] = 2 * (yz - wx)
+    R[:, 2, 0] = 2 * (xz - wy)
+    R[:, 2, 1] = 2 * (yz + wx)
+    R[:, 2, 2] = 1 - 2 * (xx + yy)
+    return R
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (N, 3) arrays (np.cross is ~4x slower at N ~ 10)."""
+    out = np.empty(a.shape)
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
+
+
+def vee(M: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) skew-symmetric -> (N, 3)."""
+    return np.stack([M[:, 2, 1], M[:, 0, 2], M[:, 1, 0]], axis=1)
+
+
+def tilt_angle(R: np.ndarray) -> np.ndarray:
+    """(N,) angle between body z and world z (rad)."""
+    return np.arccos(np.clip(R[:, 2, 2], -1.0, 1.0))
+
+
+def yaw_of(R: np.ndarray) -> np.ndarray:
+    """(N,) heading of body x projected on the ground (rad)."""
+    return np.arctan2(R[:, 1, 0], R[:, 0, 0])
+
+
+# ---------------------------------------------------------------------- the loop
+def limit_force(F: np.ndarray, tilt_max: float, T_min: float, T_max: float) -> np.ndarray:
+    """Apply the tilt and thrust limits to desired forces F (N, 3), in this order:
+
+    vertical component clipped to [T_min, T_max] (altitude first), then the horizontal
+    component scaled (direction kept) so that the tilt is at most ``tilt_max`` and
+    |F| <= T_max."""
+    Fz = np.clip(F[:, 2], T_min, T_max)
+    h = F[:, :2]
+    hn = np.sqrt(h[:, 0] ** 2 + h[:, 1] ** 2)
+    h_max = np.minimum(Fz * math.tan(tilt_max), np.sqrt(np.maximum(T_max ** 2 - Fz ** 2, 0.0)))
+    s = np.where(hn > h_max, h_max / np.maximum(hn, 1e-12), 1.0)
+    return np.concatenate([h * s[:, None], Fz[:, None]], axis=1)
+
+
+class AttitudeController:
+    """Geometric SO(3) attitude loop plus allocation for N identical drones (no Python loop
+    over drones)."""
+
+    def __init__(self, airframe: Airframe, gains: AttitudeGains | None = None):
+        self.airframe = airframe
+        self.gains = gains if gains is not None else AttitudeGains()
+        self.mixer = Mixer(airframe)
+        g = self.gains
+        self.J = np.asarray(airframe.inertia, float)
+        self.kR = self.J * np.asarray(g.k_R)
+        self.kW = self.J * np.asarray(g.k_W)
+        self.m = float(airframe.mass)
+        self.T_max = g.max_collective * 4.0 * airframe.max_rotor_thrust
+        self.T_min = g.min_collective * 4.0 * airframe.max_rotor_thrust
+        if self.T_max <= airframe.weight:
+            raise ConfigError(
+                f"attitude.max_collective={g.max_collective} leaves {self.T_max:.2f} N < weight "
+                f"{airframe.weight:.2f} N: raise max_collective or airframe.max_rotor_thrust")
+        self.tilt_max = math.radians(g.tilt_max_deg)
+        self._ge3 = np.array([0.0, 0.0, GRAVITY])
+        # diagnostics of the last call
+        self.last_R_d = None
+        self.last_e_R = None
+        self.last_scale = None
+
+    def desired_force(self, u: np.ndarray) -> np.ndarray:
+        """F = m (u + g k), limited (tilt, collective)."""
+        return limit_force(self.m * (u + self._ge3), self.tilt_max, self.T_min, self.T_max)
+
+    def desired_attitude(self, F: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+        """R_d (N, 3, 3): b3_d along F, b1_d as close to heading ``yaw`` as b3_d allows."""
+        n = F.shape[0]
+        b3 = F / np.sqrt(np.einsum("ni,ni->n", F, F))[:, None]
+        b1c = np.zeros((n, 3))
+        b1c[:, 0] = np.cos(yaw)
+        b1c[:, 1] = np.sin(yaw)
+        b2 = cross(b3, b1c)
+        b2 /= np.sqrt(np.einsum("ni,ni->n", b2, b2))[:, None]
+        R_d = np.empty((n, 3, 3))
+        R_d[:, :, 0] = cross(b2, b3)
+        R_d[:, :, 1] = b2
+        R_d[:, :, 2] = b3
+        return R_d
+
+    def torque(self, R: np.ndarray, W: np.ndarray, R_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lee et al. (2010) body torque (N, 3) and the attitude error e_R (N, 3)."""
+        # R^T R_d = (R_d^T R)^T, so e_R = 1/2 vee(M - M^T) with M = R_d^T R
+        M = np.transpose(R_d, (0, 2, 1)) @ R
+        e_R = np.empty((R.shape[0], 3))
+        e_R[:, 0] = 0.5 * (M[:, 2, 1] - M[:, 1, 2])
+        e_R[:, 1] = 0.5 * (M[:, 0, 2] - M[:, 2, 0])
+        e_R[:, 2] = 0.5 * (M[:, 1, 0] - M[:, 0, 1])
+        tau = -self.kR * e_R - self.kW * W + cross(W, W * self.J)
+        return tau, e_R
+
+    def compute(self, u: np.ndarray, yaw: np.ndarray, R: np.ndarray, W: np.ndarray) -> np.ndarray:
+        """Rotor thrusts (N, 4) for commanded accelerations u (N, 3) and yaw (N,), given the
+        current attitudes R (N, 3, 3) and body angular velocities W (N, 3)."""
+        F = self.desired_force(u)
+        R_d = self.desired_attitude(F, yaw)
+        T = np.einsum("ni,ni->n", F, R[:, :, 2])
+        tau, e_R = self.torque(R, W, R_d)
+        f, scale = self.mixer.allocate(T, tau, T_min=self.T_min, T_max=self.T_max)
+        self.last_R_d, self.last_e_R, self.last_scale = R_d, e_R, scale
+        return f

@@ -1,0 +1,140 @@
+"""Common part of the dynamics backends: state access, command checks, MuJoCo warnings.
+
+A backend owns one ``MjData`` of a :class:`~mjswarm.model.world.World` and advances it
+``n`` physics steps at a time under a commanded world-frame acceleration u_i (the
+auxiliary input of the paper's Eq. 2-3 / Eq. 27). Everything is vectorised over drones
+through index arrays precomputed at construction.
+"""
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..errors import CommandError, SimulationError
+from ..model.airframe import GRAVITY
+
+_WARN_NAMES = {
+    int(mujoco.mjtWarning.mjWARN_INERTIA): ("INERTIA", "a body has invalid inertia"),
+    int(mujoco.mjtWarning.mjWARN_CONTACTFULL): (
+        "CONTACTFULL", "the contact buffer is full and contacts were dropped; raise <size memory> "
+        "(build_world sizes it from the drone count) or separate the drones"),
+    int(mujoco.mjtWarning.mjWARN_CNSTRFULL): (
+        "CNSTRFULL", "the constraint buffer is full; raise <size memory>"),
+    int(mujoco.mjtWarning.mjWARN_BADQPOS): (
+        "BADQPOS", "positions became NaN/Inf or huge; MuJoCo reset the state"),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL): (
+        "BADQVEL", "velocities became NaN/Inf or huge; MuJoCo reset the state"),
+    int(mujoco.mjtWarning.mjWARN_BADQACC): (
+        "BADQACC", "accelerations became NaN/Inf or huge (unstable simulation: timestep too large, "
+        "penetrating contacts or extreme forces); MuJoCo reset the state"),
+    int(mujoco.mjtWarning.mjWARN_BADCTRL): ("BADCTRL", "a control was NaN/Inf or huge"),
+}
+
+
+class Dynamics:
+    """Base class. Subclasses set ``name`` and implement ``_apply`` (per physics step)."""
+
+    name = "base"
+
+    def __init__(self, world, data: mujoco.MjData | None = None):
+        self.world = world
+        self.model = world.model
+        self.data = data if data is not None else world.make_data()
+        self.n = int(world.n_drones)
+        self.dt = float(self.model.opt.timestep)
+        self.airframe = world.airframe
+        self.mass = float(world.airframe.mass)
+        self._u = np.zeros((self.n, 3))
+        self._yaw = np.zeros(self.n)
+        self._time = float(self.data.time)
+        self._warn_seen = self.data.warning.number.copy()
+        self._moving = bool(world.moving_obstacles.size)
+        self.rotor_thrusts = np.zeros((self.n, 4))
+
+    # -------------------------------------------------------------- time
+    @property
+    def time(self) -> float:
+        """Simulated time (s), tracked here as well so a MuJoCo auto-reset cannot hide it."""
+        return self._time
+
+    # -------------------------------------------------------------- commands
+    def _check_command(self, u, yaw):
+        u = np.asarray(u, dtype=float)
+        if u.shape != (self.n, 3):
+            raise CommandError(f"command u must have shape ({self.n}, 3), got {u.shape}")
+        ok = np.isfinite(u).all(axis=1)
+        if not ok.all():
+            bad = np.flatnonzero(~ok)
+            raise CommandError(
+                f"non-finite command for drone {int(bad[0])} (u = {u[bad[0]].tolist()})"
+                + (f" and {bad.size - 1} more (drones {bad.tolist()[:10]})" if bad.size > 1 else "")
+                + f" at t = {self._time:.3f} s; refused before MuJoCo (a NaN control would zero every "
+                "drone's thrust): check the controller output")
+        if yaw is not None:
+            yaw = np.broadcast_to(np.asarray(yaw, dtype=float), (self.n,)).copy()
+            oky = np.isfinite(yaw)
+            if not oky.all():
+                b = int(np.flatnonzero(~oky)[0])
+                raise CommandError(f"non-finite yaw setpoint for drone {b} ({yaw[b]!r}) at t = {self._time:.3f} s")
+        return u, yaw
+
+    def set_command(self, u, yaw=None) -> None:
+        """Hold the world-frame acceleration u (N, 3) (and yaw (N,) rad, optional: None keeps
+        the previous setpoints) for the following steps. Non-finite values raise
+        :class:`CommandError` naming the drone."""
+        u, yaw = self._check_command(u, yaw)
+        self._u = u
+        if yaw is not None:
+            self._yaw = yaw
+
+    @property
+    def command(self) -> np.ndarray:
+        return self._u.copy()
+
+    # -------------------------------------------------------------- warnings
+    def _check_warnings(self, step_in_call: int) -> None:
+        num = self.data.warning.number
+        if (num != self._warn_seen).any():
+            new = np.flatnonzero(num != self._warn_seen)
+            self._warn_seen = num.copy()
+            msgs = []
+            for w in new:
+                name, what = _WARN_NAMES.get(int(w), (f"warning {int(w)}", "unknown"))
+                info = int(self.data.warning[int(w)].lastinfo)
+                msgs.append(f"{name} ({what}; MuJoCo info {info})")
+            raise SimulationError(
+                f"MuJoCo warning at t = {self._time:.4f} s (dynamics {self.name!r}, {self.n} drones): "
+                + "; ".join(msgs))
+
+    # -------------------------------------------------------------- stepping
+    def _apply(self) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def step(self, n: int = 1) -> None:
+        """Advance n physics steps under the held command; MuJoCo warnings raise
+        :class:`SimulationError` with the simulated time."""
+        model, data, world = self.model, self.data, self.world
+        for k in range(int(n)):
+            self._apply()
+            if self._moving:
+                world.set_obstacles(data, self._time)
+            self._mj_step()
+            self._check_warnings(k)
+
+    def _mj_step(self) -> None:
+        try:
+            mujoco.mj_step(self.model, self.data)
+        except mujoco.FatalError as exc:
+            raise SimulationError(
+                f"MuJoCo failed at t = {self._time:.4f} s (dynamics {self.name!r}, {self.n} drones): "
+                f"{str(exc).strip()}; the contact/constraint arena is too small: pass a larger "
+                "build_world(memory=...) or keep the drones apart") from exc
+        self._time += self.dt
+
+    # -------------------------------------------------------------- helpers
+    def hover_thrust(self) -> float:
+        return self.mass * GRAVITY / 4.0
+
+    def contacts(self):
+        """Active contacts classified by the world's geom lookup (kind1, idx1, kind2, idx2)."""
+        return self.world.classify_contacts(self.data)

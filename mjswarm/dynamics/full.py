@@ -1,0 +1,131 @@
+"""Full 6-DOF rigid-body quadrotors (the paper's Eq. 1) with the attitude loop.
+
+Per physics step, for all drones at once: read attitude R (from ``qpos``, so it is the
+state MuJoCo is about to integrate) and body angular velocity W (free-joint ``qvel``
+is body-frame for rotation) -> :class:`~mjswarm.control.attitude.AttitudeController`
+-> rotor thrust commands f_cmd (N, 4) in [0, f_max]. The thrust reaches MuJoCo by
+
+* ``thrust_path="actuator"``: ``ctrl`` of the four site actuators per drone; the motor
+  lag is MuJoCo's own ``filterexact`` actuator dynamics (rotor thrust = ``act``);
+* ``thrust_path="xfrc"``: the numpy rotor model: the same first-order lag integrated
+  exactly, thrusts -> body wrench (allocation matrix) -> world-frame force and torque in
+  ``xfrc_applied`` at the centre of mass. Same motion (tested), no O(N^2) site
+  transmission cost.
+"""
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from ..control.attitude import AttitudeController, AttitudeGains, quat_to_mat, yaw_of
+from ..errors import ConfigError
+from .base import Dynamics
+
+
+class FullDynamics(Dynamics):
+    name = "full"
+
+    def __init__(self, world, data=None, attitude_gains: AttitudeGains | None = None):
+        if world.dynamics != "full":
+            raise ConfigError(f"FullDynamics needs a world built with dynamics='full', got {world.dynamics!r}")
+        super().__init__(world, data)
+        self.controller = AttitudeController(world.airframe, attitude_gains)
+        self.mixer = self.controller.mixer
+        q, d = world.drone_qpos_adr, world.drone_dof_adr
+        self._pos_idx = q[:, None] + np.arange(3)
+        self._quat_idx = q[:, None] + np.arange(3, 7)
+        self._vel_idx = d[:, None] + np.arange(3)
+        self._angvel_idx = d[:, None] + np.arange(3, 6)
+        self._body = world.drone_body
+        self.thrust_path = world.thrust_path
+        tau = world.airframe.motor_tau
+        m = self.model
+        if self.thrust_path == "actuator":
+            self._act_ids = world.rotor_actuator.reshape(-1)
+            has_lag = m.na > 0 and bool(np.all(m.actuator_dyntype[self._act_ids] != 0))
+            self._act_state = m.actuator_actadr[self._act_ids] if has_lag else None
+            self.motor_tau = tau if has_lag else 0.0
+        else:
+            self._act_ids = None
+            self._act_state = None
+            self.motor_tau = tau
+            self._f_state = np.zeros((self.n, 4))
+        self._lag_alpha = 1.0 - math.exp(-self.dt / self.motor_tau) if self.motor_tau > 0 else 1.0
+        self._yaw = yaw_of(quat_to_mat(self.quaternions()))
+        self._xfrc = np.zeros((self.n, 6))
+        self.rotor_thrusts = self._current_thrusts()
+
+    # -------------------------------------------------------------- state
+    def positions(self) -> np.ndarray:
+        return self.data.qpos[self._pos_idx]
+
+    def velocities(self) -> np.ndarray:
+        return self.data.qvel[self._vel_idx]
+
+    def quaternions(self) -> np.ndarray:
+        return self.data.qpos[self._quat_idx]
+
+    def angular_velocities(self) -> np.ndarray:
+        """Body-frame angular velocity (N, 3) (free-joint rotational qvel is body-frame)."""
+        return self.data.qvel[self._angvel_idx]
+
+    def rotations(self) -> np.ndarray:
+        return quat_to_mat(self.quaternions())
+
+    def _current_thrusts(self) -> np.ndarray:
+        if self.thrust_path == "actuator":
+            if self._act_state is not None:
+                return self.data.act[self._act_state].reshape(self.n, 4).copy()
+            return self.data.ctrl[self._act_ids].reshape(self.n, 4).copy()
+        return self._f_state.copy()
+
+    def set_state(self, p, v=None, quat=None, rotor_thrusts=None) -> None:
+        """Place all drones: positions p (N, 3), velocities v (N, 3, default 0), attitudes
+        quat (N, 4) wxyz (default level, heading kept as yaw setpoint); angular velocity 0;
+        rotor states set to ``rotor_thrusts`` (N, 4) (default the hover trim m g / 4)."""
+        p = np.asarray(p, float).reshape(self.n, 3)
+        v = np.zeros((self.n, 3)) if v is None else np.asarray(v, float).reshape(self.n, 3)
+        if quat is None:
+            quat = np.tile([1.0, 0.0, 0.0, 0.0], (self.n, 1))
+        quat = np.asarray(quat, float).reshape(self.n, 4)
+        quat = quat / np.linalg.norm(quat, axis=1, keepdims=True)
+        d = self.data
+        d.qpos[self._pos_idx] = p
+        d.qpos[self._quat_idx] = quat
+        d.qvel[self._vel_idx] = v
+        d.qvel[self._angvel_idx] = 0.0
+        f = (np.full((self.n, 4), self.hover_thrust()) if rotor_thrusts is None
+             else np.asarray(rotor_thrusts, float).reshape(self.n, 4))
+        if self.thrust_path == "actuator":
+            d.ctrl[self._act_ids] = f.reshape(-1)
+            if self._act_state is not None:
+                d.act[self._act_state] = f.reshape(-1)
+        else:
+            self._f_state = f.copy()
+        self._yaw = yaw_of(quat_to_mat(quat))
+        self.rotor_thrusts = f.copy()
+        mujoco.mj_forward(self.model, d)
+
+    # -------------------------------------------------------------- control
+    def _apply(self) -> None:
+        d = self.data
+        R = quat_to_mat(d.qpos[self._quat_idx])
+        W = d.qvel[self._angvel_idx]
+        f_cmd = self.controller.compute(self._u, self._yaw, R, W)
+        if self.thrust_path == "actuator":
+            if self._act_state is not None:
+                self.rotor_thrusts = d.act[self._act_state].reshape(self.n, 4)
+            else:
+                self.rotor_thrusts = f_cmd
+            d.ctrl[self._act_ids] = f_cmd.reshape(-1)
+        else:
+            f = self._f_state                       # thrust acting during this step
+            w = self.mixer.wrench(f)                # (N, 4) [T, tau_body]
+            xf = self._xfrc
+            xf[:, :3] = w[:, :1] * R[:, :, 2]
+            xf[:, 3:] = np.einsum("nij,nj->ni", R, w[:, 1:])
+            d.xfrc_applied[self._body] = xf
+            self.rotor_thrusts = f
+            self._f_state = f + self._lag_alpha * (f_cmd - f)

@@ -1,0 +1,439 @@
+"""Generated MuJoCo worlds: N quadrotors (Eq. 1 bodies), buildings and obstacles.
+
+:func:`build_world` assembles, with dm_control's ``mjcf``, a ground plane, static
+building boxes, obstacles (spheres or vertical cylinders; moving ones as mocap bodies),
+lights, named cameras (``overview``, ``top``, ``side``; ``drone{i}/chase`` follows each
+drone), an offscreen framebuffer for 1080p video, and one body per drone under the
+name scope ``drone{i}/`` (e.g. ``drone3/rotor2``).
+
+Dynamics variants of the same scene (see :mod:`mjswarm.dynamics`):
+
+* ``"full"``: the drone body has a free joint (6 DOF, Eq. 1); with
+  ``thrust_path="actuator"`` it carries four rotor thrust actuators, with ``"xfrc"``
+  none (the numpy rotor model writes ``xfrc_applied``).
+* ``"point"``: the paper's Eq. 2-3; the same body on three world-aligned slide joints
+  (x, y, z), no rotation, driven through ``qfrc_applied``.
+
+Contacts are classified without string parsing through :attr:`World.geom_kind` and
+:attr:`World.geom_index`. Collision filtering: drone cages (contype 1, conaffinity 1)
+collide with everything; static things (contype 2, conaffinity 1) collide with drones
+but not with each other.
+
+Timestep 2 ms with the ``implicitfast`` integrator; ``docs/dynamics.md`` justifies both.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from dm_control import mjcf
+
+from ..errors import ConfigError, require_choice, require_positive
+from .airframe import GRAVITY, Airframe
+from .quadrotor import make_quadrotor
+from .specs import BuildingSpec, ObstacleSpec
+
+GEOM_GROUND, GEOM_BUILDING, GEOM_OBSTACLE, GEOM_DRONE, GEOM_OTHER = 0, 1, 2, 3, 4
+GEOM_KIND_NAMES = ("ground", "building", "obstacle", "drone", "other")
+
+#: static things: collide with drone cages (contype 1) but not with each other
+STATIC_CONTYPE, STATIC_CONAFFINITY = 2, 1
+
+DYNAMICS_CHOICES = ("full", "point")
+THRUST_PATHS = ("actuator", "xfrc")
+
+
+def hover_grid(n: int, *, spacing: float = 2.0, z: float = 0.0,
+               origin: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """(n, 3) points on a square-ish grid (row-major in x), ``spacing`` apart, at height z."""
+    if n < 1:
+        raise ConfigError(f"number of drones must be >= 1, got {n}")
+    cols = int(np.ceil(np.sqrt(n)))
+    i = np.arange(n)
+    return np.stack([origin[0] + (i % cols) * spacing, origin[1] + (i // cols) * spacing,
+                     np.full(n, float(z))], axis=1)
+
+
+def ground_z(airframe: Airframe) -> float:
+    """Centre height of a drone resting on the ground (cage touching the plane, +1 mm)."""
+    return airframe.collision_radius + 1e-3
+
+
+@dataclass(eq=False)
+class World:
+    """A compiled world and the index arrays that the dynamics backends and metrics use.
+
+    Fields follow docs/architecture.md; extras (``drone_qpos_adr``, ``drone_dof_adr``,
+    ``rotor_actuator``, ``camera_names``, ``extent``) are precomputed for the hot path.
+    """
+
+    mjcf: mjcf.RootElement
+    model: mujoco.MjModel
+    n_drones: int
+    dynamics: str
+    thrust_path: str
+    airframe: Airframe
+    buildings: tuple[BuildingSpec, ...]
+    obstacles: tuple[ObstacleSpec, ...]
+    initial_positions: np.ndarray
+    geom_kind: np.ndarray
+    geom_index: np.ndarray
+    drone_body: np.ndarray
+    obstacle_mocap: np.ndarray
+    obstacle_geom: np.ndarray
+    building_geom: np.ndarray
+    drone_geom: np.ndarray
+    timestep: float = 0.002
+    drone_qpos_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    drone_dof_adr: np.ndarray = field(default_factory=lambda: np.zeros(0, int))
+    rotor_actuator: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), int))
+    camera_names: tuple[str, ...] = ()
+    extent: tuple[tuple[float, float, float], tuple[float, float, float]] = ((0, 0, 0), (1, 1, 1))
+    _xml: str = ""
+
+    # ------------------------------------------------------------------ model I/O
+    def xml(self) -> str:
+        """The MJCF of this world; no external assets (textures are builtin), so it loads
+        unchanged in ``mujoco.MjModel.from_xml_string`` / ``from_xml_path``."""
+        return self._xml
+
+    def make_data(self) -> mujoco.MjData:
+        """MjData at the initial state (drones at ``initial_positions``, at rest, motors
+        off; obstacles at t = 0), forward kinematics computed."""
+        data = mujoco.MjData(self.model)
+        self.set_obstacles(data, 0.0)
+        mujoco.mj_forward(self.model, data)
+        return data
+
+    # ------------------------------------------------------------------ obstacles
+    @property
+    def moving_obstacles(self) -> np.ndarray:
+        """Indices (into ``obstacles``) of the mocap (moving) obstacles."""
+        return np.flatnonzero(self.obstacle_mocap >= 0)
+
+    def obstacle_positions(self, t: float) -> np.ndarray:
+        """(K, 3) obstacle centres at time t (ObstacleSpec.position, vectorised)."""
+        if not self.obstacles:
+            return np.zeros((0, 3))
+        dt = np.maximum(float(t) - self._obs_start, 0.0)
+        return self._obs_center + dt[:, None] * self._obs_vel
+
+    def set_obstacles(self, data: mujoco.MjData, t: float) -> None:
+        """Write ``mocap_pos`` of the moving obstacles for time t (no-op without any)."""
+        mov = self._mov
+        if mov.size:
+            dt = np.maximum(float(t) - self._obs_start[mov], 0.0)
+            data.mocap_pos[self.obstacle_mocap[mov]] = self._obs_center[mov] + dt[:, None] * self._obs_vel[mov]
+
+    # ------------------------------------------------------------------ contacts
+    def classify_contacts(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Active contacts as (kind1, index1, kind2, index2) arrays (ncon,), GEOM_* kinds.
+
+        Index is the drone / building / obstacle index, -1 for the ground."""
+        n = data.ncon
+        if n == 0:
+            e = np.zeros(0, int)
+            return e, e, e, e
+        g1 = data.contact.geom1[:n]
+        g2 = data.contact.geom2[:n]
+        return self.geom_kind[g1], self.geom_index[g1], self.geom_kind[g2], self.geom_index[g2]
+
+    def __post_init__(self) -> None:
+        k = len(self.obstacles)
+        self._obs_center = np.array([o.center for o in self.obstacles], float).reshape(k, 3)
+        self._obs_vel = np.array([o.velocity for o in self.obstacles], float).reshape(k, 3)
+        self._obs_start = np.array([o.start_time for o in self.obstacles], float).reshape(k)
+        self._mov = np.flatnonzero(self.obstacle_mocap >= 0) if k else np.zeros(0, int)
+
+
+def _look_at(pos: np.ndarray, target: np.ndarray) -> list[float]:
+    f = target - pos
+    f = f / np.linalg.norm(f)
+    right = np.cross(f, [0.0, 0.0, 1.0])
+    if np.linalg.norm(right) < 1e-6:  # looking straight down
+        right = np.array([1.0, 0.0, 0.0])
+    right = right / np.linalg.norm(right)
+    up = np.cross(right, f)
+    return [*map(float, right), *map(float, up)]
+
+
+def _world_extent(initial_positions, buildings, obstacles, extent, airframe):
+    pts = [np.asarray(initial_positions, float), np.zeros((1, 3))]
+    for b in buildings:
+        pts.append(np.array([b.lo, b.hi], float))
+    for o in obstacles:
+        h = o.height / 2 if o.shape == "cylinder" else o.radius
+        c = np.asarray(o.center)
+        pts.append(np.array([c - [o.radius, o.radius, h], c + [o.radius, o.radius, h]]))
+    if extent is not None:
+        pts.append(np.asarray(extent, float).reshape(2, 3))
+    allp = np.vstack(pts)
+    lo, hi = allp.min(axis=0), allp.max(axis=0)
+    hi[2] = max(hi[2], 3.0)
+    return lo, hi
+
+
+def build_world(n_drones: int, *, airframe: Airframe = Airframe(), dynamics: str = "full",
+                buildings=(), obstacles=(), initial_positions=None, thrust_path: str = "actuator",
+                timestep: float = 0.002, extent=None, integrator: str = "implicitfast",
+                motor_lag: bool = True, memory: str | None = None) -> World:
+    """Build and compile a world of ``n_drones`` quadrotors.
+
+    Args:
+      n_drones: N >= 1.
+      airframe: the :class:`~mjswarm.model.airframe.Airframe` of every drone.
+      dynamics: ``"full"`` (free joint, Eq. 1) or ``"point"`` (slide joints, Eq. 2-3).
+      buildings, obstacles: :class:`BuildingSpec` / :class:`ObstacleSpec` sequences.
+      initial_positions: (N, 3) body centres at t = 0; default a 2 m hover grid on the
+        ground (cage resting on the plane).
+      thrust_path: ``"actuator"`` (four site actuators per drone) or ``"xfrc"``
+        (no actuators; the rotor wrench goes through ``xfrc_applied``). Ignored for point.
+      timestep: physics step (s), about 2 ms.
+      extent: optional ((x0, y0, z0), (x1, y1, z1)) the cameras and ground must cover
+        (e.g. the flight path), in addition to drones, buildings and obstacles.
+      integrator: MuJoCo integrator name (``implicitfast`` default, see docs/dynamics.md).
+      motor_lag: model airframe.motor_tau as actuator dynamics (full, actuator path).
+      memory: MuJoCo arena size (``<size memory>``, e.g. ``"64M"``); default grows with N.
+    """
+    if not isinstance(n_drones, (int, np.integer)) or isinstance(n_drones, bool) or n_drones < 1:
+        raise ConfigError(f"n_drones must be a positive integer, got {n_drones!r}")
+    n = int(n_drones)
+    require_choice("dynamics", dynamics, DYNAMICS_CHOICES)
+    require_choice("thrust_path", thrust_path, THRUST_PATHS)
+    require_positive("timestep", timestep)
+    integ_map = {"euler": "Euler", "implicitfast": "implicitfast", "implicit": "implicit", "rk4": "RK4"}
+    require_choice("integrator", integrator.lower(), tuple(integ_map))
+    buildings = tuple(buildings)
+    obstacles = tuple(obstacles)
+    for b in buildings:
+        if not isinstance(b, BuildingSpec):
+            raise ConfigError(f"buildings must be BuildingSpec, got {type(b).__name__}")
+    for o in obstacles:
+        if not isinstance(o, ObstacleSpec):
+            raise ConfigError(f"obstacles must be ObstacleSpec, got {type(o).__name__}")
+    if initial_positions is None:
+        p0 = hover_grid(n, spacing=2.0, z=ground_z(airframe))
+    else:
+        p0 = np.array(initial_positions, dtype=float)
+        if p0.shape != (n, 3):
+            raise ConfigError(f"initial_positions must have shape ({n}, 3), got {p0.shape}")
+        if not np.all(np.isfinite(p0)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(p0), axis=1))[0])
+            raise ConfigError(f"initial_positions[{bad}] = {p0[bad].tolist()} is not finite")
+
+    lo, hi = _world_extent(p0, buildings, obstacles, extent, airframe)
+    center = (lo + hi) / 2
+    span = float(max(hi[0] - lo[0], hi[1] - lo[1], 8.0))
+
+    root = mjcf.RootElement(model="mjswarm")
+    root.compiler.angle = "radian"
+    root.option.timestep = float(timestep)
+    root.option.integrator = integ_map[integrator.lower()]
+    root.option.gravity = [0.0, 0.0, -GRAVITY]
+    root.option.cone = "pyramidal"
+    # arena: contacts + constraints grow with drones; 1 MB per 5 drones over a 16 MB floor
+    root.size.memory = memory if memory is not None else f"{16 + (n + 4) // 5}M"
+    vg = getattr(root.visual, "global")
+    vg.offwidth, vg.offheight = 1920, 1080
+    root.visual.quality.shadowsize = 4096
+    root.visual.map.znear = 0.01
+    root.visual.map.zfar = 30.0  # relative to the model extent
+    root.visual.headlight.ambient = [0.35, 0.35, 0.35]
+    root.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    root.asset.add("texture", name="skybox", type="skybox", builtin="gradient",
+                   rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0], width=512, height=512)
+    root.asset.add("texture", name="grid", type="2d", builtin="checker", rgb1=[0.32, 0.36, 0.32],
+                   rgb2=[0.38, 0.42, 0.38], width=512, height=512, mark="edge", markrgb=[0.5, 0.5, 0.5])
+    root.asset.add("material", name="grid", texture="grid", texrepeat=[1, 1], texuniform=True,
+                   reflectance=0.05)
+    root.asset.add("material", name="building", rgba=[0.62, 0.6, 0.58, 1.0], reflectance=0.1)
+    root.asset.add("material", name="obstacle", rgba=[0.85, 0.25, 0.2, 1.0])
+    root.asset.add("material", name="obstacle_moving", rgba=[0.95, 0.55, 0.1, 1.0])
+
+    wb = root.worldbody
+    half = np.maximum((hi[:2] - lo[:2]) / 2 + 30.0, 30.0)
+    wb.add("geom", name="ground", type="plane", pos=[center[0], center[1], 0.0],
+           size=[float(half[0]), float(half[1]), 0.1], material="grid",
+           contype=STATIC_CONTYPE, conaffinity=STATIC_CONAFFINITY, condim=3)
+    light_h = float(hi[2] + 30.0)
+    wb.add("light", name="sun", directional=True, castshadow=True, pos=[center[0], center[1], light_h],
+           dir=[0.3, 0.2, -1.0], diffuse=[0.7, 0.7, 0.7], specular=[0.1, 0.1, 0.1])
+    wb.add("light", name="fill", directional=True, castshadow=False, pos=[center[0], center[1], light_h],
+           dir=[-0.3, -0.2, -1.0], diffuse=[0.3, 0.3, 0.3], specular=[0, 0, 0])
+
+    # cameras placed from the world extent (fovy 45 deg, 16:9)
+    tan = np.tan(np.radians(22.5))
+    zc = float(max(center[2], 2.0))
+    look = np.array([center[0], center[1], zc])
+    dist = max(0.5 * (hi[0] - lo[0]) / (tan * 16 / 9), 0.5 * (hi[1] - lo[1]) / tan, 8.0) * 1.15
+    top_pos = np.array([center[0], center[1], hi[2] + dist])
+    wb.add("camera", name="top", pos=top_pos.tolist(), xyaxes=[1, 0, 0, 0, 1, 0], fovy=45)
+    side_d = max(0.5 * (hi[0] - lo[0]) / (tan * 16 / 9), 0.5 * (hi[2] + 2) / tan, 8.0) * 1.15
+    side_pos = np.array([center[0], lo[1] - side_d, zc])
+    wb.add("camera", name="side", pos=side_pos.tolist(), xyaxes=_look_at(side_pos, look), fovy=45)
+    ov_dir = np.array([-0.45, -0.75, 0.55])
+    ov_pos = look + ov_dir / np.linalg.norm(ov_dir) * 0.9 * max(span, 10.0)
+    wb.add("camera", name="overview", pos=ov_pos.tolist(), xyaxes=_look_at(ov_pos, look), fovy=45)
+
+    # buildings: static boxes
+    b_elems = []
+    for k, b in enumerate(buildings):
+        b_elems.append(wb.add("geom", name=f"building{k}", type="box", pos=b.center.tolist(),
+                              size=b.half_size.tolist(), material="building",
+                              contype=STATIC_CONTYPE, conaffinity=STATIC_CONAFFINITY))
+    # obstacles: static geoms in the world body, moving ones as mocap bodies
+    o_elems, o_mocap = [], []
+    for k, o in enumerate(obstacles):
+        size = [o.radius] if o.shape == "sphere" else [o.radius, o.height / 2]
+        kw = dict(type=o.shape, size=size, contype=STATIC_CONTYPE, conaffinity=STATIC_CONAFFINITY)
+        if o.moving:
+            body = wb.add("body", name=f"obstacle{k}", mocap=True, pos=list(o.center))
+            o_elems.append(body.add("geom", name=f"obstacle{k}", material="obstacle_moving", **kw))
+            o_mocap.append(body)
+        else:
+            o_elems.append(wb.add("geom", name=f"obstacle{k}", pos=list(o.center), material="obstacle", **kw))
+            o_mocap.append(None)
+
+    # drones: one body each (the attachment frame), joints + explicit inertial on it
+    use_act = dynamics == "full" and thrust_path == "actuator"
+    frames = []
+    for i in range(n):
+        q = make_quadrotor(i, airframe, actuators=use_act)
+        if use_act and not motor_lag:
+            for a in q.actuator.general:
+                a.dyntype = "none"
+        f = wb.attach(q)
+        f.pos = p0[i].tolist()
+        if dynamics == "full":
+            f.add("freejoint")
+        else:
+            for ax, vec in zip("xyz", np.eye(3)):
+                f.add("joint", name=ax, type="slide", axis=vec.tolist(), damping=0.0, armature=0.0)
+        f.add("inertial", pos=[0, 0, 0], mass=airframe.mass, diaginertia=list(airframe.inertia))
+        frames.append(f)
+
+    xml = root.to_xml_string()
+    try:
+        model = mujoco.MjModel.from_xml_string(xml, root.get_assets())
+    except ValueError as exc:  # pragma: no cover - a builder bug, not user input
+        raise ConfigError(f"generated MJCF failed to compile: {exc}") from exc
+
+    ngeom = model.ngeom
+    kind = np.full(ngeom, GEOM_OTHER, dtype=np.int64)
+    index = np.full(ngeom, -1, dtype=np.int64)
+    gid = mujoco.mj_name2id
+    G, B = mujoco.mjtObj.mjOBJ_GEOM, mujoco.mjtObj.mjOBJ_BODY
+    kind[gid(model, G, "ground")] = GEOM_GROUND
+    building_geom = np.array([gid(model, G, f"building{k}") for k in range(len(buildings))], dtype=np.int64)
+    kind[building_geom] = GEOM_BUILDING
+    index[building_geom] = np.arange(len(buildings))
+    obstacle_geom = np.array([gid(model, G, f"obstacle{k}") for k in range(len(obstacles))], dtype=np.int64)
+    kind[obstacle_geom] = GEOM_OBSTACLE
+    index[obstacle_geom] = np.arange(len(obstacles))
+    obstacle_mocap = np.full(len(obstacles), -1, dtype=np.int64)
+    for k, o in enumerate(obstacles):
+        if o.moving:
+            obstacle_mocap[k] = model.body_mocapid[gid(model, B, f"obstacle{k}")]
+    drone_body = np.array([gid(model, B, f"drone{i}/") for i in range(n)], dtype=np.int64)
+    drone_geom = np.array([gid(model, G, f"drone{i}/cage") for i in range(n)], dtype=np.int64)
+    if np.any(drone_body < 0) or np.any(drone_geom < 0):  # pragma: no cover
+        raise ConfigError("builder bug: drone bodies/cages not found by name")
+    body_to_drone = np.full(model.nbody, -1, dtype=np.int64)
+    body_to_drone[drone_body] = np.arange(n)
+    gd = body_to_drone[model.geom_bodyid]
+    kind[gd >= 0] = GEOM_DRONE
+    index[gd >= 0] = gd[gd >= 0]
+
+    jnt = model.body_jntadr[drone_body]
+    qadr = model.jnt_qposadr[jnt].astype(np.int64)
+    dadr = model.jnt_dofadr[jnt].astype(np.int64)
+    if use_act:
+        A = mujoco.mjtObj.mjOBJ_ACTUATOR
+        rotor_act = np.array([[gid(model, A, f"drone{i}/rotor{k}") for k in range(4)] for i in range(n)],
+                             dtype=np.int64)
+    else:
+        rotor_act = np.zeros((n, 0), dtype=np.int64)
+    cams = tuple(model.camera(c).name for c in range(model.ncam))
+    return World(
+        mjcf=root, model=model, n_drones=n, dynamics=dynamics, thrust_path=thrust_path,
+        airframe=airframe, buildings=buildings, obstacles=obstacles, initial_positions=p0,
+        geom_kind=kind, geom_index=index, drone_body=drone_body, obstacle_mocap=obstacle_mocap,
+        obstacle_geom=obstacle_geom, building_geom=building_geom, drone_geom=drone_geom,
+        timestep=float(timestep), drone_qpos_adr=qadr, drone_dof_adr=dadr, rotor_actuator=rotor_act,
+        camera_names=cams, extent=(tuple(map(float, lo)), tuple(map(float, hi))), _xml=xml,
+    )
+
+
+# ---------------------------------------------------------------------- scenarios & CLI
+def demo_scene(n_drones: int = 8, airframe: Airframe = Airframe()):
+    """(buildings, obstacles, initial_positions) of the no-scenario default: N drones on a
+    2 m hover grid on the ground, two buildings beside the grid and three obstacles
+    (a sphere, a cylinder and a moving sphere)."""
+    p0 = hover_grid(n_drones, spacing=2.0, z=ground_z(airframe))
+    x1 = float(p0[:, 0].max())
+    y1 = float(p0[:, 1].max())
+    buildings = (
+        BuildingSpec((x1 + 6.0, -4.0, 0.0), (x1 + 12.0, -1.0, 8.0), name="west"),
+        BuildingSpec((x1 + 6.0, y1 + 1.0, 0.0), (x1 + 12.0, y1 + 4.0, 8.0), name="east"),
+    )
+    obstacles = (
+        ObstacleSpec("sphere", (x1 + 3.0, y1 / 2, 2.0), 0.8, name="ball"),
+        ObstacleSpec("cylinder", (x1 + 4.0, -2.0, 3.0), 0.5, height=6.0, name="pole"),
+        ObstacleSpec("sphere", (x1 + 9.0, y1 / 2, 2.0), 0.6, velocity=(0.0, 0.3, 0.0), start_time=1.0,
+                     name="drifter"),
+    )
+    return buildings, obstacles, p0
+
+
+def build_scenario_world(scenario, *, dynamics: str = "full", thrust_path: str = "actuator",
+                         n_drones: int | None = None, extent=None) -> World:
+    """World of a :class:`mjswarm.scenario.Scenario`: its airframe, buildings, obstacles,
+    timestep and the seeded spawn positions (:func:`mjswarm.scenario.sample_spawn`)."""
+    import dataclasses
+
+    from ..scenario import rng_streams, sample_spawn
+
+    drones = scenario.drones
+    if n_drones is not None and n_drones != drones.count:
+        drones = dataclasses.replace(drones, count=int(n_drones))
+    spawn_rng, _ = rng_streams(scenario.seed)
+    p0 = sample_spawn(drones, spawn_rng)
+    return build_world(drones.count, airframe=drones.airframe, dynamics=dynamics,
+                       buildings=scenario.buildings, obstacles=scenario.obstacles,
+                       initial_positions=p0, thrust_path=thrust_path, timestep=scenario.timestep,
+                       extent=extent)
+
+
+def cli_model(args) -> int:
+    """``mjswarm model [SCENARIO] [--drones N] --xml FILE``: write the generated MJCF."""
+    from pathlib import Path
+
+    if args.drones is not None and args.drones < 1:
+        raise ConfigError(f"--drones must be >= 1, got {args.drones}")
+    if args.scenario:
+        from ..scenario import load_scenario  # written by the scenario engineer
+
+        scenario = load_scenario(args.scenario)
+        world = build_scenario_world(scenario, dynamics=args.dynamics, thrust_path=args.thrust_path,
+                                     n_drones=args.drones)
+        what = f"scenario {scenario.name!r}"
+    else:
+        n = args.drones if args.drones is not None else 8
+        buildings, obstacles, p0 = demo_scene(n)
+        world = build_world(n, dynamics=args.dynamics, buildings=buildings, obstacles=obstacles,
+                            initial_positions=p0, thrust_path=args.thrust_path)
+        what = "hover grid demo"
+    out = Path(args.xml)
+    if out.parent and not out.parent.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(world.xml())
+    m = world.model
+    print(f"wrote {out} ({what}): {world.n_drones} drones, {len(world.buildings)} buildings, "
+          f"{len(world.obstacles)} obstacles; nbody={m.nbody} ngeom={m.ngeom} nu={m.nu} "
+          f"timestep={m.opt.timestep:g}s dynamics={world.dynamics} thrust_path={world.thrust_path}")
+    return 0
+
+
+__all__ = ["GEOM_GROUND", "GEOM_BUILDING", "GEOM_OBSTACLE", "GEOM_DRONE", "GEOM_OTHER", "GEOM_KIND_NAMES",
+           "World", "build_world", "hover_grid", "ground_z", "demo_scene", "build_scenario_world", "cli_model"]

@@ -1,0 +1,255 @@
+"""Off-screen rendering (mjswarm.render): frames, projection, videos, render-from-log, GL errors.
+
+The scenes are tiny hand-written MJCF worlds (a ground plane and a few sphere drones),
+so these tests do not depend on the world builder; one test renders a real built world.
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from mjswarm.errors import ConfigError  # noqa: E402
+from mjswarm import render as R  # noqa: E402
+
+
+def _tiny_world(n=2, spacing=3.0):
+    """A World-like object: n free-floating sphere drones over a plain grey ground."""
+    import mujoco
+
+    bodies = "".join(
+        f'<body name="drone{i}/" pos="{i * spacing} 0 2"><freejoint/>'
+        f'<geom name="drone{i}/frame" type="sphere" size="0.35" rgba="1 1 1 1"/></body>'
+        for i in range(n)
+    )
+    xml = f"""<mujoco><option gravity="0 0 0"/>
+      <visual><global offwidth="800" offheight="600"/><headlight ambient=".4 .4 .4"/></visual>
+      <worldbody><light pos="0 0 20" dir="0 0 -1" directional="true"/>
+        <geom name="ground" type="plane" size="60 60 .1" rgba=".4 .45 .4 1"/>
+        {bodies}</worldbody></mujoco>"""
+    m = mujoco.MjModel.from_xml_string(xml)
+    kind = np.full(m.ngeom, 4)
+    index = np.full(m.ngeom, -1)
+    drone_body = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, f"drone{i}/") for i in range(n)])
+    for g in range(m.ngeom):
+        b = m.geom_bodyid[g]
+        if b in drone_body:
+            kind[g], index[g] = 3, int(np.flatnonzero(drone_body == b)[0])
+    kind[0] = 0
+    p0 = np.array([[i * spacing, 0.0, 2.0] for i in range(n)])
+    return SimpleNamespace(
+        model=m, n_drones=n, dynamics="full", drone_body=drone_body,
+        drone_qpos_adr=m.jnt_qposadr[m.body_jntadr[drone_body]], initial_positions=p0,
+        obstacle_mocap=np.zeros(0, int), building_geom=np.zeros(0, int), geom_kind=kind, geom_index=index,
+        airframe=SimpleNamespace(collision_radius=0.35), extent=((-5.0, -5.0, 0.0), (10.0, 5.0, 4.0)),
+    )
+
+
+def _renderer(world, cameras=("overview",), size=(160, 120), **kw):
+    cfg = R.SceneConfig(n_drones=world.n_drones, extent=world.extent)
+    return R.SwarmRenderer(world.model, cfg, R.drone_geom_map(world), size=size, cameras=cameras,
+                           text=False, **kw)
+
+
+def _data_at(world, pos):
+    import mujoco
+
+    d = mujoco.MjData(world.model)
+    adr = world.drone_qpos_adr
+    d.qpos[adr[:, None] + np.arange(3)] = pos
+    d.qpos[adr + 3] = 1.0
+    mujoco.mj_forward(world.model, d)
+    return d
+
+
+def test_frame_shape_and_drone_pixels_from_projection():
+    w = _tiny_world(2)
+    p = np.array([[0.0, 0.0, 2.0], [3.0, 0.0, 2.0]])
+    far = p + [0.0, 0.0, -500.0]  # "empty" scene: drones far below the ground
+    with _renderer(w, cameras=("overview", "top")) as r:
+        st = R.FrameState(t=0.0, pos=p)
+        img = r.render(_data_at(w, p), st)
+        assert img.shape == (120, 320, 3) and img.dtype == np.uint8
+        r2 = _renderer(w, cameras=("overview",))
+        full = r2.render(_data_at(w, p), R.FrameState(t=0.0, pos=p))
+        cols_rows = [r2.project(x) for x in p]
+        empty = r2.render(_data_at(w, far), R.FrameState(t=0.0, pos=far), lookat=p.mean(axis=0))
+        r2.close()
+    for u, v in cols_rows:
+        assert 5 < u < 155 and 5 < v < 115, (u, v)
+        iu, iv = int(round(u)), int(round(v))
+        patch_full = full[iv - 2:iv + 3, iu - 2:iu + 3].astype(float)
+        patch_empty = empty[iv - 2:iv + 3, iu - 2:iu + 3].astype(float)
+        # a drone is drawn where the camera matrices project it ...
+        assert np.abs(patch_full - patch_empty).mean() > 25
+        # ... and in the empty scene that spot is plain ground (uniform)
+        assert patch_empty.std(axis=(0, 1)).max() < 4
+    # far from both drones the two frames agree: nothing drawn elsewhere
+    assert np.abs(full[:, :15].astype(int) - empty[:, :15].astype(int)).max() <= 2
+
+
+def _sim_log(world, n_samples=7, dt=0.1, substeps=10):
+    """Simulate free flight with MuJoCo and log at dt; returns (log dict, samples of data)."""
+    import mujoco
+
+    m = world.model
+    d = _data_at(world, world.initial_positions)
+    vel = np.array([[1.0, 0.5, 0.2], [-0.5, 0.8, -0.1]])[: world.n_drones]
+    dof = m.jnt_dofadr[m.body_jntadr[world.drone_body]]
+    d.qvel[dof[:, None] + np.arange(3)] = vel
+    d.qvel[dof[:, None] + np.arange(3, 6)] = [0.0, 1.5, 0.7]  # spin, so quaternions matter
+    m.opt.timestep = dt / substeps
+    ts, pos, quat, live = [], [], [], []
+    for k in range(n_samples):
+        mujoco.mj_forward(m, d)
+        ts.append(d.time)
+        pos.append(d.xpos[world.drone_body].copy())
+        quat.append(d.xquat[world.drone_body].copy())
+        live.append((d.time, d.qpos.copy(), d.qvel.copy()))
+        for _ in range(substeps):
+            mujoco.mj_step(m, d)
+    log = {"t": np.array(ts), "pos": np.array(pos), "quat": np.array(quat),
+           "vel": np.repeat(vel[None], n_samples, axis=0)}
+    return log, live
+
+
+def test_render_from_log_reproduces_live_frame():
+    import mujoco
+
+    w = _tiny_world(2)
+    log, live = _sim_log(w)
+    pb = R.LogPlayback(log, world=w, trail_s=0.0)
+    with _renderer(w, cameras=("chase", "side")) as r:
+        k = 5
+        t, qpos, qvel = live[k]
+        d_live = mujoco.MjData(w.model)
+        d_live.qpos[:] = qpos
+        d_live.qvel[:] = qvel
+        mujoco.mj_forward(w.model, d_live)
+        st_live = R.FrameState(t=t, pos=d_live.xpos[w.drone_body].copy(), vel=log["vel"][k])
+        look = pb.lookat(t)
+        img_live = r.render(d_live, st_live, look)
+        d_log = mujoco.MjData(r.model)
+        pb.pose(r.model, d_log, t)
+        img_log = r.render(d_log, pb.state(t), look)
+        # a different time differs (the comparison is not vacuous)
+        pb.pose(r.model, d_log, live[0][0])
+        img_other = r.render(d_log, pb.state(live[0][0]), look)
+    assert np.abs(img_live.astype(int) - img_log.astype(int)).max() <= 2
+    moved = np.abs(img_live.astype(int) - img_other.astype(int)).max(axis=2) > 40
+    assert moved.sum() > 20
+
+
+def test_interpolation_between_samples():
+    w = _tiny_world(2)
+    log, _ = _sim_log(w)
+    pb = R.LogPlayback(log, world=w)
+    tm = 0.5 * (log["t"][1] + log["t"][2])
+    np.testing.assert_allclose(pb.state(tm).pos, 0.5 * (log["pos"][1] + log["pos"][2]))
+    q = pb.quat(tm)
+    np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0)
+    # nlerp of q and -q (same rotation) is that rotation, not a zero quaternion
+    q0 = log["quat"][1]
+    np.testing.assert_allclose(np.abs(R._nlerp(q0, -q0, 0.5)), np.abs(q0), atol=1e-12)
+    # clamped outside the log
+    np.testing.assert_allclose(pb.state(99.0).pos, log["pos"][-1])
+
+
+@pytest.mark.parametrize("ext", ["mp4", "gif"])
+def test_video_reads_back_with_expected_frames_and_size(tmp_path, ext):
+    import imageio.v3 as iio
+
+    w = _tiny_world(2)
+    log, _ = _sim_log(w, n_samples=6)
+    out = tmp_path / f"v.{ext}"
+    # 0.5 s of log at speed 0.25 and 10 fps -> 21 frames; 161 px wide -> cropped to even (mp4)
+    res = R.render_run(log, out, cameras=("top",), fps=10, speed=0.25, size=(162, 120), world=w,
+                       workers=1, progress=False)
+    assert res["frames"] == 21
+    frames = iio.imread(out)
+    assert frames.shape[0] == 21
+    assert frames.shape[1:3] == (120, 162)
+    assert frames.std() > 3  # not a blank video
+
+
+def test_overlays_add_scene_geoms():
+    w = _tiny_world(2)
+    p = np.array([[0.0, 0.0, 2.0], [3.0, 0.0, 2.0]])
+    trail = np.stack([p - [0.5 * k, 0, 0] for k in range(4, -1, -1)])
+    st = R.FrameState(t=1.0, pos=p, vel=np.array([[1.0, 0, 0]] * 2), targets=p + [0, 1.0, 0], trail=trail,
+                      barrier_origin=np.array([-1.0, -2.0, 2.0]), barrier_size=(6.0, 4.0),
+                      events=[(0.5, p[0], 3), (-5.0, p[1], 2)])  # the second flash is over
+    counts = {}
+    for focus in (None, 1):
+        with _renderer(w, focus=focus) as r:
+            d = _data_at(w, p)
+            r.render(d, R.FrameState(t=1.0, pos=p))
+            base = r._r.scene.ngeom
+            r.render(d, st)
+            counts[focus] = (base, r._r.scene.ngeom)
+    # 4 trail segments x 2 drones + 2 targets + 2 target lines + Q (4 lines + fill) + 1 flash
+    assert counts[None][1] - counts[None][0] == 8 + 4 + 5 + 1
+    # focus: r_s and r_d spheres + FOV cone (16 ring segments + 8 generators)
+    assert counts[1][0] - counts[None][0] == 2 + 16 + 8
+
+
+def test_bad_focus_and_size_are_config_errors():
+    w = _tiny_world(2)
+    with pytest.raises(ConfigError, match="focus"):
+        _renderer(w, focus=5)
+    with pytest.raises(ConfigError, match="WIDTHxHEIGHT"):
+        R._parse_size("640by480")
+    with pytest.raises(ConfigError, match=r"\.mp4 or \.gif"):
+        R._Writer("x.avi", 10)
+
+
+@pytest.mark.parametrize("backend", ["bogus", "osmesa-missing"])
+def test_unusable_gl_backend_gives_clear_message(tmp_path, backend):
+    np.savez(tmp_path / "log.npz", t=np.array([0.0, 1.0]), pos=np.zeros((2, 1, 3)))
+    env = dict(os.environ, MUJOCO_GL="bogus")
+    if backend == "osmesa-missing":
+        env["MUJOCO_GL"] = "osmesa"
+        code = "import ctypes.util, sys; sys.exit(0 if ctypes.util.find_library('OSMesa') else 1)"
+        if subprocess.run([sys.executable, "-c", code]).returncode == 0:
+            pytest.skip("OSMesa is installed here")
+    env.pop("PYOPENGL_PLATFORM", None)
+    res = subprocess.run([sys.executable, "-m", "mjswarm.cli", "render", str(tmp_path), "--out",
+                          str(tmp_path / "v.mp4")], env=env, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, res.stderr
+    assert "Traceback" not in res.stderr
+    assert "MUJOCO_GL" in res.stderr and "apt-get install" in res.stderr
+
+
+def test_built_world_renders_drones_visible():
+    """A world from the world builder: the chase camera shows the drones (coloured pixels)."""
+    world_mod = pytest.importorskip("mjswarm.model.world")
+    n = 4
+    p0 = np.array([[i * 2.0, 0.0, 0.37] for i in range(n)])
+    w = world_mod.build_world(n, initial_positions=p0)
+    pos = p0 + [0.0, 0.0, 5.0]
+    log = {"t": np.array([0.0, 1.0]), "pos": np.stack([pos, pos]),
+           "quat": np.tile([1.0, 0, 0, 0], (2, n, 1))}
+    img = R.render_frame(log, 0.5, world=w, size=(320, 240))
+    assert img.shape == (240, 320, 3)
+    rr = R._RunRenderer(log, (320, 240), ("chase",), False, None, world=w, text=False)
+    try:
+        rr.frame(0.5)
+        u, v = rr.renderer.project(pos[0])
+        assert 0 < u < 320 and 0 < v < 240
+        rr2 = R._RunRenderer({**log, "pos": log["pos"] - [0, 0, 300.0]}, (320, 240), ("chase",), False, None,
+                             world=w, text=False)
+        # same camera (look at the same point), drones moved away
+        rr2.playback.centroid = rr.playback.centroid
+        a = rr.frame(0.5).astype(int)
+        b = rr2.frame(0.5).astype(int)
+        rr2.close()
+        iu, iv = int(u), int(v)
+        assert np.abs(a[iv - 2:iv + 3, iu - 2:iu + 3] - b[iv - 2:iv + 3, iu - 2:iu + 3]).mean() > 20
+    finally:
+        rr.close()
