@@ -478,24 +478,52 @@ def _load_summary(run_dir: Path) -> dict[str, Any] | None:
     return json.loads(path.read_text()) if path.exists() else None
 
 
+#: airframe fields the point mass of Eq. 2-3 never reads (no attitude loop, no rotors):
+#: point runs that differ only in these are the same run, simulated once per comparison.
+POINT_IGNORES = ("motor_tau", "max_rotor_thrust", "yaw_moment_coef", "inertia")
+
+
 def _run_key(scenario, dynamics: str) -> str:
     return f"{dynamics}\n{scenario!r}"
 
 
-def _run_one(scenario, dynamics: str, run_dir: Path, progress: bool, reuse: bool) -> None:
+def _point_key(scenario) -> str:
+    af = scenario.drones.airframe
+    kept = {f.name: getattr(af, f.name) for f in dataclasses.fields(af) if f.name not in POINT_IGNORES}
+    sc = dataclasses.replace(scenario, drones=dataclasses.replace(scenario.drones, airframe=None))
+    return f"point\n{sc!r}\n{kept!r}"
+
+
+def _run_one(scenario, dynamics: str, run_dir: Path, progress: bool, reuse: bool,
+             cache: dict[str, Path] | None = None) -> None:
     """sim.run into run_dir, unless run_dir already holds this exact run (scenario repr
-    stored in compare-key.txt), so an interrupted comparison resumes where it stopped."""
+    stored in compare-key.txt), so an interrupted comparison resumes where it stopped.
+    Point runs equal up to POINT_IGNORES are copied from ``cache`` instead of re-simulated."""
+    import shutil
+
     key_file = run_dir / "compare-key.txt"
     key = _run_key(scenario, dynamics)
     if reuse and key_file.exists() and (run_dir / "log.npz").exists() and key_file.read_text() == key:
+        if cache is not None and dynamics == "point":
+            cache.setdefault(_point_key(scenario), run_dir)
         return
-    from . import sim
-
     run_dir.mkdir(parents=True, exist_ok=True)
     if key_file.exists():
         key_file.unlink()
-    sim.run(scenario, dynamics=dynamics, out_dir=str(run_dir), progress=progress)
+    pkey = _point_key(scenario) if dynamics == "point" else None
+    src = cache.get(pkey) if cache is not None and pkey is not None else None
+    if src is not None and (src / "log.npz").exists() and src.resolve() != run_dir.resolve():
+        for name in ("log.npz", "summary.json"):
+            if (src / name).exists():
+                shutil.copyfile(src / name, run_dir / name)
+        (run_dir / "copied-from.txt").write_text(str(src))
+    else:
+        from . import sim
+
+        sim.run(scenario, dynamics=dynamics, out_dir=str(run_dir), progress=progress)
     key_file.write_text(key)
+    if cache is not None and pkey is not None:
+        cache.setdefault(pkey, run_dir)
 
 
 def _resolve_scenario(scenario):
@@ -588,7 +616,8 @@ def format_sweep_table(key: str, cases: Sequence[Mapping[str, Any]]) -> str:
 
 
 def _case(base, overrides: list[str], seeds: Sequence[int], case_dir: Path, *, figures: bool, video: bool,
-          progress: bool, reuse: bool, log=print) -> dict[str, Any]:
+          progress: bool, reuse: bool, log=print, video_kw: Mapping[str, Any] | None = None,
+          cache: dict[str, Path] | None = None) -> dict[str, Any]:
     from .scenario import apply_overrides
 
     sc = apply_overrides(base, overrides) if overrides else base
@@ -599,7 +628,7 @@ def _case(base, overrides: list[str], seeds: Sequence[int], case_dir: Path, *, f
         dirs = {m: seed_dir / m for m in _MODELS}
         t0 = time.time()
         for m in _MODELS:
-            _run_one(sc_s, m, dirs[m], progress, reuse)
+            _run_one(sc_s, m, dirs[m], progress, reuse, cache)
         logs = {m: _load_log(dirs[m]) for m in _MODELS}
         res = compare_logs(logs["full"], logs["point"], sc_s, sc_s.drones.airframe,
                            full_summary=_load_summary(dirs["full"]), point_summary=_load_summary(dirs["point"]))
@@ -611,8 +640,10 @@ def _case(base, overrides: list[str], seeds: Sequence[int], case_dir: Path, *, f
         if video:
             from .render import render_runs
 
+            kw = {"progress": progress, **dict(video_kw or {})}
             render_runs([str(dirs["full"]), str(dirs["point"])], str(seed_dir / "full-vs-point.mp4"),
-                        labels=["full", "point"])
+                        labels=["full", "point"], **kw)
+            res["video"] = str(seed_dir / "full-vs-point.mp4")
         log(f"  {' '.join(overrides) or 'base'} seed {seed}: deviation RMS {res['deviation']['rms']:.3f} m, "
             f"max {res['deviation']['max']:.3f} m; collisions full {res['full']['collisions']['total']}, "
             f"point {res['point']['collisions']['total']} ({time.time() - t0:.0f} s)")
@@ -623,7 +654,7 @@ def _case(base, overrides: list[str], seeds: Sequence[int], case_dir: Path, *, f
 def compare(scenario, seeds: Sequence[int] = (0,), out_dir: str | Path | None = None,
             sweep: Iterable[str] | Mapping[str, Sequence] | None = None, video: bool = False,
             figures: bool = False, progress: bool = True, *, reuse: bool = True,
-            quiet: bool = False) -> dict[str, Any]:
+            quiet: bool = False, video_kw: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """Run ``scenario`` (a Scenario, built-in name or path) with both dynamics on each seed,
     compare the logs (:func:`compare_logs`) and write ``OUT/comparison.json``.
 
@@ -632,6 +663,7 @@ def compare(scenario, seeds: Sequence[int] = (0,), out_dir: str | Path | None = 
     one case per value, runs in ``OUT/KEY=VALUE/seedS/{full,point}``. ``figures`` draws
     the comparison PNGs into ``.../seedS/figures``; ``video`` renders
     ``.../seedS/full-vs-point.mp4`` (full | point) through :func:`mjswarm.render.render_runs`.
+    ``video_kw`` goes to render_runs (cameras, size, fps, speed, workers, ...).
     Runs already present with the same scenario are reused unless ``reuse=False``.
     Returns the comparison.json content and prints the table(s) unless ``quiet``.
     """
@@ -643,10 +675,12 @@ def compare(scenario, seeds: Sequence[int] = (0,), out_dir: str | Path | None = 
     out.mkdir(parents=True, exist_ok=True)
     say = (lambda *a: None) if quiet else (lambda *a: print(*a, file=sys.stderr, flush=True))
     sweeps = parse_sweep(sweep)
+    cache: dict[str, Path] = {}
     result: dict[str, Any] = {"scenario": base.name, "seeds": seeds, "duration": base.duration,
                               "saturation_band": SATURATION_BAND, "deploy_time": DEPLOY_TIME}
     if not sweeps:
-        case = _case(base, [], seeds, out, figures=figures, video=video, progress=progress, reuse=reuse, log=say)
+        case = _case(base, [], seeds, out, figures=figures, video=video, progress=progress, reuse=reuse, log=say,
+                     video_kw=video_kw, cache=cache)
         result.update(case)
         tables = [format_table(case["aggregate"], len(seeds),
                                f"{base.name}: full 6-DOF vs point mass, {len(seeds)} seed(s)")]
@@ -657,7 +691,8 @@ def compare(scenario, seeds: Sequence[int] = (0,), out_dir: str | Path | None = 
             cases = []
             for v in values:
                 case = _case(base, [f"{key}={v}"], seeds, out / f"{key}={v}", figures=figures, video=video,
-                             progress=progress, reuse=reuse, log=say)
+                             progress=progress, reuse=reuse, log=say, video_kw=video_kw,
+                             cache=cache)
                 case["value"] = v
                 cases.append(case)
             result["sweeps"][key] = cases

@@ -99,7 +99,7 @@ def run_hover(n_drones: int = 4, seconds: float = 10.0, *, thrust_path: str = "a
     return dict(
         n_drones=n_drones, seconds=seconds, dynamics=dynamics, thrust_path=thrust_path,
         max_error=float(err.max()), mean_error=float(err.mean()),
-        thrust_over_weight=float(last.mean() / af.weight), wall_s=wall, build_s=t_build,
+        thrust_over_weight=float(last.mean() / af.weight), thrust_n=float(last.mean()), wall_s=wall, build_s=t_build,
         realtime_factor=seconds / wall, us_per_step=wall / steps * 1e6, final_positions=dyn.positions(),
     )
 
@@ -110,8 +110,9 @@ def cli_hover(args) -> int:
                   spacing=float(args.spacing), altitude=float(args.altitude))
     print(f"hover: {r['n_drones']} drones, {r['seconds']:g} s simulated ({r['dynamics']}, "
           f"thrust via {r['thrust_path']})")
-    print(f"  position error at the end: max {100 * r['max_error']:.2f} cm, mean {100 * r['mean_error']:.2f} cm")
-    print(f"  rotor thrust sum / weight over the last 10%: {r['thrust_over_weight']:.4f}")
+    print(f"  position error at the end: max {100 * r['max_error']:.3g} cm, mean {100 * r['mean_error']:.3g} cm")
+    print(f"  rotor thrust sum over the last 10%: {r['thrust_n']:.3f} N per drone = "
+          f"{r['thrust_over_weight']:.4f} m g")
     print(f"  wall time {r['wall_s']:.2f} s ({r['realtime_factor']:.1f}x real time, "
           f"{r['us_per_step']:.0f} us per 2 ms physics step; build {r['build_s']:.2f} s)")
     return 0

@@ -266,6 +266,10 @@ class KinematicMetrics:
         b = scenario.buildings
         self._lo = np.array([x.lo for x in b], float).reshape(len(b), 3)
         self._hi = np.array([x.hi for x in b], float).reshape(len(b), 3)
+        self._bc = (self._lo + self._hi) / 2
+        self._bh = (self._hi - self._lo) / 2
+        self._all_spheres = bool(self._shape.size) and not self._shape.any()
+        self._iu = np.triu_indices(self.n, 1) if 1 < self.n <= 64 else None
         if b:
             self.x_goal = float(self._hi[:, 0].max())
         elif obs:
@@ -284,18 +288,30 @@ class KinematicMetrics:
         self.max_x = np.full(self.n, -np.inf)
 
     def observe_step(self, t: float, p: np.ndarray, obs_pos: np.ndarray) -> None:
-        """Every physics step: minimum pair distance and clearances."""
-        d = min_pair_distance(p)
-        if d < self.min_pair:
-            self.min_pair = d
-        if t >= self.deploy_time and d < self.min_pair_after_deploy:
-            self.min_pair_after_deploy = d
+        """Every physics step: minimum pair distance and clearances (a fused numpy path:
+        this runs ~70k times per paper run)."""
+        if self._iu is not None:
+            d = p[self._iu[0]] - p[self._iu[1]]
+            dmin = math.sqrt(float(np.einsum("ij,ij->i", d, d).min()))
+        else:
+            dmin = min_pair_distance(p)
+        if dmin < self.min_pair:
+            self.min_pair = dmin
+        if dmin < self.min_pair_after_deploy and t >= self.deploy_time:
+            self.min_pair_after_deploy = dmin
         if self._radius.size:
-            c = float(obstacle_distance(p, obs_pos, self._shape, self._radius, self._height).min()) - self.r_cage
+            if self._all_spheres:
+                d = p[:, None, :] - obs_pos[None, :, :]
+                c = float((np.sqrt(np.einsum("ijk,ijk->ij", d, d)) - self._radius).min()) - self.r_cage
+            else:
+                c = float(obstacle_distance(p, obs_pos, self._shape, self._radius, self._height).min()) - self.r_cage
             if c < self.min_obstacle:
                 self.min_obstacle = c
-        if self._lo.shape[0]:
-            c = float(box_distance(p, self._lo, self._hi).min()) - self.r_cage
+        if self._bc.shape[0]:
+            q = np.abs(p[:, None, :] - self._bc) - self._bh
+            qo = np.maximum(q, 0.0)
+            dist = np.sqrt(np.einsum("ijk,ijk->ij", qo, qo)) + np.minimum(q.max(axis=-1), 0.0)
+            c = float(dist.min()) - self.r_cage
             if c < self.min_building:
                 self.min_building = c
 

@@ -180,7 +180,8 @@ def _mj():
 def _make_renderer(model, height: int, width: int, max_geom: int):
     mujoco = _mj()
     try:
-        return mujoco.Renderer(model, height, width, max_geom=max_geom)
+        return mujoco.Renderer(model, height, width, max_geom=max_geom,
+                               font_scale=mujoco.mjtFontScale.mjFONTSCALE_100)
     except Exception as exc:  # noqa: BLE001 - mujoco.FatalError, RuntimeError, ImportError, ...
         raise RenderError(
             f"off-screen rendering failed with MUJOCO_GL={os.environ.get('MUJOCO_GL', '')!r} "
@@ -245,7 +246,7 @@ class CameraRig:
     chase_azimuth: float = 8.0
     chase_elevation: float = -28.0
     top_distance: float = 48.0
-    side_distance: float = 40.0
+    side_distance: float = 24.0
 
     def camera(self, mujoco, model, name: str, lookat: np.ndarray):
         cam = mujoco.MjvCamera()
@@ -268,7 +269,7 @@ class CameraRig:
             cam.distance, cam.azimuth, cam.elevation = self.top_distance, 90.0, -89.9
         elif name == "side":
             cam.lookat[:] = lookat
-            cam.distance, cam.azimuth, cam.elevation = self.side_distance, 90.0, -6.0
+            cam.distance, cam.azimuth, cam.elevation = self.side_distance, 90.0, -4.0
         else:  # overview
             c = (lo + hi) / 2
             span = float(max(hi[0] - lo[0], hi[1] - lo[1], 10.0))
@@ -352,7 +353,7 @@ class SwarmRenderer:
     def __init__(self, model, config: SceneConfig, drone_geom_drone: np.ndarray | None = None, *,
                  size=(640, 480), cameras: Sequence[str] = ("chase",), shadows: bool = False,
                  focus: int | None = None, text: bool = True, max_geom: int | None = None,
-                 marker_scale: float = 0.011):
+                 marker_scale: float = 0.011, labels: bool = True):
         mujoco = _mj()
         import copy
 
@@ -369,6 +370,7 @@ class SwarmRenderer:
         self.focus = None if focus is None else int(focus)
         self.text = text
         self.marker_scale = marker_scale
+        self.labels = bool(labels)  # drone numbers, 1-based as in the paper (UAV1 ... UAVN)
         m = copy.deepcopy(model)
         # the offscreen buffer must hold one view
         m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), w)
@@ -461,6 +463,11 @@ class SwarmRenderer:
         for i in range(n):
             r, g_, b = drone_color(i)
             self._sphere(st.pos[i], rad, (r, g_, b, 0.35))
+            if self.labels:
+                g = self._add(mj.mjtGeom.mjGEOM_LABEL, (0.1, 0.1, 0.1), st.pos[i] + (0, 0, 1.2 * rad), None,
+                              (1, 1, 1, 1))
+                if g is not None:
+                    g.label = str(i + 1)
         # focus drone: r_d, r_s spheres and the FOV
         if self.focus is not None:
             f = self.focus

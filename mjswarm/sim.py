@@ -374,9 +374,21 @@ def cli_run(args) -> int:
         overrides.append(f"duration={float(args.duration)!r}")
     sc = apply_overrides(sc, overrides)
     out = Path(args.out) if args.out else default_out_dir(sc, args.dynamics)
-    res = run(sc, dynamics=args.dynamics, out_dir=out, disable=args.disable,
-              progress=not getattr(args, "quiet", False), video=getattr(args, "video", None),
-              cameras=getattr(args, "camera", None))
+    # SIGTERM (e.g. `timeout`, a job scheduler) saves the log like Ctrl-C does.
+    import signal
+    import threading
+
+    def _term(signum, frame):
+        raise KeyboardInterrupt
+
+    old = signal.signal(signal.SIGTERM, _term) if threading.current_thread() is threading.main_thread() else None
+    try:
+        res = run(sc, dynamics=args.dynamics, out_dir=out, disable=args.disable,
+                  progress=not getattr(args, "quiet", False), video=getattr(args, "video", None),
+                  cameras=getattr(args, "camera", None))
+    finally:
+        if old is not None:
+            signal.signal(signal.SIGTERM, old)
     print(format_summary(res.summary))
     print(f"\nwrote {out / 'summary.json'} and {out / 'log.npz'}"
           + (f" and {args.video}" if getattr(args, "video", None) else ""))

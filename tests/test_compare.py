@@ -237,3 +237,131 @@ def test_figures_are_written(tmp_path):
     assert [f.name for f in files] == ["trajectories.png", "deviation.png", "distances.png"]
     for f in files:
         assert f.stat().st_size > 10_000 and f.read_bytes()[:4] == b"\x89PNG"
+
+
+# ------------------------------------------------------------------ both dynamics, simulated
+#: calm deployment (4 UAVs from the ground to a fixed CVT formation at 3 m, no obstacles,
+#: barrier still): the full 6-DOF swarm must follow the point-mass prediction within
+#: these bounds (measured ~0.1-0.23 m max, ~0.02-0.035 m RMS while the code settled)
+CALM_MAX_DEV = 0.5
+CALM_RMS_DEV = 0.1
+
+
+def _calm(**kw):
+    from mjswarm.control.params import BarrierParams, LloydParams
+
+    base = Scenario(name="calm", drones=DroneParams(count=4, spawn_lo=(0.0, 0.0), spawn_hi=(4.0, 4.0)),
+                    barrier=BarrierParams(origin=(0.0, 0.0, 3.0), size=(6.0, 6.0), velocity=(0.0, 0.0, 0.0)),
+                    lloyd=LloydParams(samples=300, iterations=30), duration=12.0)
+    import dataclasses
+
+    return dataclasses.replace(base, **kw)
+
+
+@pytest.fixture(scope="module")
+def calm_sweep(tmp_path_factory):
+    pytest.importorskip("mjswarm.sim")
+    out = tmp_path_factory.mktemp("cmp")
+    res = C.compare(_calm(), [0], out, sweep=["drones.airframe.motor_tau=0.02,0.3", "control_rate_hz=2"],
+                    progress=False, quiet=True)
+    return out, res
+
+
+def _case(res, key, value):
+    return next(c for c in res["sweeps"][key] if c["value"] == value)["per_seed"]["0"]
+
+
+def test_calm_flight_models_agree(calm_sweep):
+    _, res = calm_sweep
+    r = _case(res, "drones.airframe.motor_tau", "0.02")
+    assert r["deviation"]["max"] < CALM_MAX_DEV
+    assert r["deviation"]["rms"] < CALM_RMS_DEV
+    assert r["deviation"]["max"] > 1e-4                       # the models are not the same code path
+    for m in ("full", "point"):
+        assert r[m]["collisions"]["total"] == 0
+        assert r[m]["safety_violations"] == 0
+    # the point mass realises u exactly (Eq. 3); the rigid body only through its attitude loop
+    assert r["point"]["accel_tracking_rms"] < 1e-6
+    assert r["full"]["accel_tracking_rms"] > 1e-3
+    assert r["point"]["max_tilt_deg"] == pytest.approx(0.0, abs=1e-6)
+    assert 1.0 < r["full"]["max_tilt_deg"] < 45.0
+    assert r["point"]["rotor_saturation_fraction"] is None
+    assert r["full"]["rotor_saturation_fraction"] < 0.05
+
+
+def test_slow_motor_and_slow_controller_make_the_models_part(calm_sweep):
+    _, res = calm_sweep
+    base = _case(res, "drones.airframe.motor_tau", "0.02")
+    slow = _case(res, "drones.airframe.motor_tau", "0.3")
+    assert slow["deviation"]["max"] > max(1.0, 5 * base["deviation"]["max"])
+    assert slow["deviation"]["rms"] > 5 * base["deviation"]["rms"]
+    assert slow["full"]["accel_tracking_rms"] > 3 * base["full"]["accel_tracking_rms"]
+    assert slow["point"]["accel_tracking_rms"] < 1e-6           # the point mass has no motors
+    agg = next(c for c in res["sweeps"]["drones.airframe.motor_tau"] if c["value"] == "0.3")["aggregate"]
+    assert agg["deviation.max"]["mean"] == pytest.approx(slow["deviation"]["max"])
+    lowrate = _case(res, "control_rate_hz", "2")
+    assert lowrate["deviation"]["max"] > 2 * base["deviation"]["max"]
+
+
+def test_comparison_json_matches_the_logs(calm_sweep):
+    out, _ = calm_sweep
+    res = json.loads((out / "comparison.json").read_text())
+    for key, value in (("drones.airframe.motor_tau", "0.02"), ("drones.airframe.motor_tau", "0.3")):
+        r = _case(res, key, value)
+        logs = {m: dict(np.load(out / f"{key}={value}" / "seed0" / m / "log.npz")) for m in ("full", "point")}
+        summ = {m: json.loads((out / f"{key}={value}" / "seed0" / m / "summary.json").read_text())
+                for m in ("full", "point")}
+        # independent recomputation with plain numpy
+        dev = np.linalg.norm(logs["full"]["pos"] - logs["point"]["pos"], axis=-1)
+        assert r["deviation"]["max"] == pytest.approx(dev.max(), rel=1e-9)
+        assert r["deviation"]["rms"] == pytest.approx(np.sqrt((dev ** 2).mean()), rel=1e-9)
+        assert r["deviation"]["max_per_drone"] == pytest.approx(dev.max(axis=0).tolist(), rel=1e-9)
+        for m in ("full", "point"):
+            lg = logs[m]
+            u2 = (lg["u"] ** 2).sum(-1)
+            effort = (0.5 * (u2[1:] + u2[:-1]) * np.diff(lg["t"])[:, None]).sum(0).mean()
+            assert r[m]["control_effort"] == pytest.approx(effort, rel=1e-9)
+            q = lg["quat"]
+            tilt = np.degrees(np.arccos(np.clip(1 - 2 * (q[..., 1] ** 2 + q[..., 2] ** 2), -1, 1))).max()
+            assert r[m]["max_tilt_deg"] == pytest.approx(tilt, abs=1e-6)
+            p = lg["pos"]
+            dmin = min(np.linalg.norm(p[:, i] - p[:, j], axis=-1).min() for i in range(4) for j in range(i + 1, 4))
+            assert r[m]["min_pair_distance"] == pytest.approx(dmin, rel=1e-9)
+            # the log is sampled at 20 Hz, the summary after every physics step: not larger
+            # (up to one step of motion: the summary does not see the state at t = 0)
+            assert summ[m]["min_pair_distance_m"] <= dmin + 1e-4
+            assert r[m]["summary"]["min_pair_distance_m"] == pytest.approx(summ[m]["min_pair_distance_m"])
+            assert r[m]["collisions"]["drone"] == int((lg["event_kind"] == 3).sum())
+        thr = logs["full"]["thrust"]
+        f = Airframe().max_rotor_thrust
+        sat = ((thr <= 0.01 * f) | (thr >= 0.99 * f)).any(axis=(1, 2)).mean()
+        assert r["full"]["rotor_saturation_fraction"] == pytest.approx(sat)
+
+
+def test_cli_compare_writes_json_table_and_figures(tmp_path, capsys):
+    pytest.importorskip("mjswarm.sim")
+    from mjswarm.cli import main
+    from mjswarm.scenario import scenario_to_dict
+
+    path = tmp_path / "calm.json"
+    path.write_text(json.dumps(scenario_to_dict(_calm())))
+    out = tmp_path / "cmp"
+    rc = main(["compare", str(path), "--seeds", "1", "2", "--duration", "4", "--out", str(out), "--figures",
+               "--quiet", "--set", "gains.u_max=5.0"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "deviation RMS" in text and "full" in text and "point" in text
+    res = json.loads((out / "comparison.json").read_text())
+    assert res["seeds"] == [1, 2] and set(res["per_seed"]) == {"1", "2"}
+    assert res["duration"] == 4.0
+    vals = [res["per_seed"][s]["deviation"]["rms"] for s in ("1", "2")]
+    assert res["aggregate"]["deviation.rms"]["mean"] == pytest.approx(np.mean(vals))
+    assert res["aggregate"]["deviation.rms"]["max"] == pytest.approx(max(vals))
+    for s in ("seed1", "seed2"):
+        assert (out / s / "figures" / "deviation.png").stat().st_size > 10_000
+        lg = np.load(out / s / "full" / "log.npz")
+        assert float(lg["t"][-1]) == pytest.approx(4.0)
+        assert json.loads(str(lg["scenario_json"]))["gains"]["u_max"] == 5.0
+    with pytest.raises(SystemExit):
+        main(["compare"])
+    assert main(["compare", str(path), "--out", str(out), "--sweep", "no_such_field=1", "--quiet"]) == 2

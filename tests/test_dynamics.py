@@ -12,7 +12,7 @@ from mjswarm.cli import main
 from mjswarm.control.attitude import AttitudeGains, tilt_angle
 from mjswarm.dynamics import FullDynamics, PointDynamics, make_dynamics
 from mjswarm.errors import CommandError, SimulationError
-from mjswarm.hover import PDGains, fly_to, pd_command
+from mjswarm.hover import PDGains, fly_to
 from mjswarm.model.airframe import GRAVITY
 from mjswarm.model.specs import BuildingSpec, ObstacleSpec
 from mjswarm.model.world import (GEOM_BUILDING, GEOM_DRONE, GEOM_GROUND, GEOM_OBSTACLE, build_world,
@@ -93,10 +93,11 @@ def test_pd_waypoints_reached_within_5_cm():
         assert np.linalg.norm(dyn.velocities()) < 0.05
 
 
-def test_actuator_and_xfrc_paths_give_the_same_motion():
+@pytest.mark.parametrize("motor_lag", [True, False])
+def test_actuator_and_xfrc_paths_give_the_same_motion(motor_lag):
     traj = {}
     for path in ("actuator", "xfrc"):
-        w, dyn, _ = _airborne(3, thrust_path=path)
+        w, dyn, _ = _airborne(3, thrust_path=path, motor_lag=motor_lag)
         rows = []
         for k in range(100):
             s = math.sin(0.05 * k)
@@ -175,9 +176,10 @@ def test_mujoco_warning_becomes_simulation_error_with_time(dynamics):
     dyn.set_state(w.initial_positions)
     dyn.step(25)
     dyn.data.qvel[dyn.world.drone_dof_adr[1]] = 1e12    # blow up drone 1
-    with pytest.raises(SimulationError, match=r"BADQVEL.*|t = 0\.05") as exc:
+    with pytest.raises(SimulationError, match="BADQVEL") as exc:
         dyn.step(10)
-    assert "t = 0.05" in str(exc.value) and "BADQVEL" in str(exc.value)
+    assert "t = 0.0500 -> 0.0520 s" in str(exc.value)
+    assert dyn.time == pytest.approx(0.052)        # not MuJoCo's reset data.time
 
 
 def test_moving_obstacle_advanced_by_step():
@@ -221,6 +223,8 @@ def test_cli_hover_prints_a_summary():
     assert "position error" in out and "wall time" in out
     err_cm = float(out.split("max ")[1].split(" cm")[0])
     assert err_cm < 5.0
+    ratio = float(out.split(" N per drone = ")[1].split(" m g")[0])
+    assert ratio == pytest.approx(1.0, abs=0.01)
 
 
 def test_arena_overflow_becomes_simulation_error():
@@ -230,3 +234,15 @@ def test_arena_overflow_becomes_simulation_error():
     dyn = make_dynamics(w, data=mujoco.MjData(w.model))
     with pytest.raises(SimulationError, match=r"t = 0\.0000.*memory"):
         dyn.step(1)
+
+
+def test_recovers_from_a_120_degree_tilt_within_one_second():
+    a = math.radians(120.0)
+    w = build_world(1, initial_positions=[[0.0, 0.0, 20.0]])
+    dyn = make_dynamics(w)
+    dyn.set_state([[0.0, 0.0, 20.0]], quat=[[math.cos(a / 2), math.sin(a / 2), 0.0, 0.0]])
+    dyn.set_command(np.zeros((1, 3)))
+    dyn.step(500)
+    assert dyn.time == 1.0 and dyn.steps == 500
+    assert tilt_angle(dyn.rotations())[0] < math.radians(1.0)
+    np.testing.assert_allclose(dyn.angular_velocities(), 0.0, atol=0.02)

@@ -178,3 +178,60 @@ def test_kinematic_metrics(short_scenario):
     assert s["completed"] is False and s["drones_completed"] == 2
     km.observe_control(2.0, p + [[101.0, 0, 0]] * 3, None)
     assert km.summary()["completed"] is True
+
+
+def _reference_events(steps, airborne_from):
+    """Plain-Python statement of the definition (rearm_s = 0): a drone-body pair touching
+    (dist <= 0) at a step and not at the step before is one event; ground only once the
+    drone is airborne."""
+    def key(g1, g2):
+        (k1, i1), (k2, i2) = (KIND[g1], INDEX[g1]), (KIND[g2], INDEX[g2])
+        if k1 != GEOM_DRONE:
+            (k1, i1), (k2, i2) = (k2, i2), (k1, i1)
+        if k1 != GEOM_DRONE or k2 == 4 or (k2 == GEOM_DRONE and i1 == i2):
+            return None
+        if k2 == GEOM_DRONE and i2 < i1:
+            i1, i2 = i2, i1
+        return (k2, i1, -1 if k2 == GEOM_GROUND else i2)
+
+    prev, events, steps_in = set(), {}, {}
+    for s, contacts in enumerate(steps):
+        cur = set()
+        for g1, g2, d in contacts:
+            k = key(g1, g2)
+            if k is None or d > 0 or (k[0] == GEOM_GROUND and s < airborne_from[k[1]]):
+                continue
+            cur.add(k)
+        for k in cur:
+            steps_in[k[0]] = steps_in.get(k[0], 0) + 1
+            if k not in prev:
+                events[k[0]] = events.get(k[0], 0) + 1
+        prev = cur
+    return events, steps_in
+
+
+def test_tracker_matches_the_definition_on_random_contact_streams():
+    hyp = pytest.importorskip("hypothesis")
+    st = hyp.strategies
+
+    contact = st.tuples(st.integers(0, 9), st.integers(0, 9), st.sampled_from([-0.01, 0.0, 0.003]))
+    stream = st.lists(st.lists(contact, max_size=5), min_size=1, max_size=40)
+
+    @hyp.settings(max_examples=150, deadline=None)
+    @hyp.given(stream, st.lists(st.integers(0, 40), min_size=3, max_size=3))
+    def check(steps, airborne_from):
+        tr = tracker(rearm_s=0.0)
+        for s, contacts in enumerate(steps):
+            tr.observe_altitude(np.array([1.0 if s >= a else 0.0 for a in airborne_from]))
+            contacts = [(a, b, d) for a, b, d in contacts if a != b]
+            g1 = np.array([c[0] for c in contacts], int)
+            g2 = np.array([c[1] for c in contacts], int)
+            tr.update_arrays(s * DT, g1, g2, np.array([c[2] for c in contacts], float))
+        ev, stp = _reference_events([[(a, b, d) for a, b, d in c if a != b] for c in steps], airborne_from)
+        names = {GEOM_DRONE: "drone_drone", GEOM_OBSTACLE: "drone_obstacle", GEOM_BUILDING: "drone_building",
+                 GEOM_GROUND: "drone_ground"}
+        assert tr.collisions == {names[k]: ev.get(k, 0) for k in names}
+        assert tr.contact_steps == {names[k]: stp.get(k, 0) for k in names}
+        assert tr.n_events == sum(ev.values()) == len(tr.events()["event_t"])
+
+    check()

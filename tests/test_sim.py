@@ -166,3 +166,15 @@ def test_cli_run(tmp_path, capsys):
     assert "collisions" in text and "drone_obstacle" in text and "min pair distance" in text
     s = json.loads((out / "summary.json").read_text())
     assert s["seed"] == 3 and s["sim_time_s"] == pytest.approx(1.0) and s["drones"] == 8
+
+
+def test_video_option_renders_from_the_run_dir(short_scenario, tmp_path, monkeypatch):
+    import mjswarm.render
+
+    calls = []
+    monkeypatch.setattr(mjswarm.render, "render_run",
+                        lambda run_dir, out_file, **kw: calls.append((run_dir, out_file, kw)) or {})
+    res = run(short_scenario("paper-planar", 0.5), "point", out_dir=tmp_path, progress=False,
+              video=tmp_path / "v.mp4", cameras=["top", "chase"])
+    assert calls == [(tmp_path, tmp_path / "v.mp4", {"cameras": ["top", "chase"]})]
+    assert (tmp_path / "log.npz").is_file() and res.summary["video"] == str(tmp_path / "v.mp4")

@@ -73,26 +73,42 @@ class AttitudeGains:
 
 
 # ---------------------------------------------------------------------- SO(3) helpers
+def _quat_tensor() -> np.ndarray:
+    """C (16, 9) with R.ravel() = (q q^T).ravel() @ C for a unit quaternion q = (w, x, y, z)."""
+    C = np.zeros((4, 4, 3, 3))
+    w, x, y, z = range(4)
+
+    def put(i, j, terms):
+        for a, b, c in terms:
+            C[a, b, i, j] += c
+
+    put(0, 0, [(w, w, 1), (x, x, 1), (y, y, -1), (z, z, -1)])
+    put(1, 1, [(w, w, 1), (x, x, -1), (y, y, 1), (z, z, -1)])
+    put(2, 2, [(w, w, 1), (x, x, -1), (y, y, -1), (z, z, 1)])
+    put(0, 1, [(x, y, 2), (w, z, -2)])
+    put(0, 2, [(x, z, 2), (w, y, 2)])
+    put(1, 0, [(x, y, 2), (w, z, 2)])
+    put(1, 2, [(y, z, 2), (w, x, -2)])
+    put(2, 0, [(x, z, 2), (w, y, -2)])
+    put(2, 1, [(y, z, 2), (w, x, 2)])
+    return C.reshape(16, 9)
+
+
+_QC = _quat_tensor()
+_VEE_P, _VEE_M = [7, 2, 3], [5, 6, 1]       # flat indices of (2,1), (0,2), (1,0) / (1,2), (2,0), (0,1)
+
+
 def quat_to_mat(q: np.ndarray) -> np.ndarray:
-    """(N, 4) unit quaternions (w, x, y, z) -> (N, 3, 3) rotation matrices (body -> world)."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz, wx, wy, wz = x * y, x * z, y * z, w * x, w * y, w * z
-    R = np.empty((q.shape[0], 3, 3))
-    R[:, 0, 0] = 1 - 2 * (yy + zz)
-    R[:, 0, 1] = 2 * (xy - wz)
-    R[:, 0, 2] = 2 * (xz + wy)
-    R[:, 1, 0] = 2 * (xy + wz)
-    R[:, 1, 1] = 1 - 2 * (xx + zz)
-    R[:, 1, 2] = 2 * (yz - wx)
-    R[:, 2, 0] = 2 * (xz - wy)
-    R[:, 2, 1] = 2 * (yz + wx)
-    R[:, 2, 2] = 1 - 2 * (xx + yy)
-    return R
+    """(N, 4) unit quaternions (w, x, y, z) -> (N, 3, 3) rotation matrices (body -> world).
+
+    One outer product and one matrix product (few numpy calls: this runs every physics
+    step for all drones)."""
+    n = q.shape[0]
+    return ((q[:, :, None] * q[:, None, :]).reshape(n, 16) @ _QC).reshape(n, 3, 3)
 
 
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise cross product of (N, 3) arrays (np.cross is ~4x slower at N ~ 10)."""
+    """Row-wise cross product of (N, 3) arrays (np.cross is several times slower at N ~ 10)."""
     out = np.empty(a.shape)
     a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
     b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
@@ -166,10 +182,11 @@ class AttitudeController:
         """R_d (N, 3, 3): b3_d along F, b1_d as close to heading ``yaw`` as b3_d allows."""
         n = F.shape[0]
         b3 = F / np.sqrt(np.einsum("ni,ni->n", F, F))[:, None]
-        b1c = np.zeros((n, 3))
-        b1c[:, 0] = np.cos(yaw)
-        b1c[:, 1] = np.sin(yaw)
-        b2 = cross(b3, b1c)
+        c, s = np.cos(yaw), np.sin(yaw)
+        b2 = np.empty((n, 3))                 # b3 x b1_c with b1_c = (c, s, 0), expanded
+        b2[:, 0] = -b3[:, 2] * s
+        b2[:, 1] = b3[:, 2] * c
+        b2[:, 2] = b3[:, 0] * s - b3[:, 1] * c
         b2 /= np.sqrt(np.einsum("ni,ni->n", b2, b2))[:, None]
         R_d = np.empty((n, 3, 3))
         R_d[:, :, 0] = cross(b2, b3)
@@ -180,11 +197,8 @@ class AttitudeController:
     def torque(self, R: np.ndarray, W: np.ndarray, R_d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Lee et al. (2010) body torque (N, 3) and the attitude error e_R (N, 3)."""
         # R^T R_d = (R_d^T R)^T, so e_R = 1/2 vee(M - M^T) with M = R_d^T R
-        M = np.transpose(R_d, (0, 2, 1)) @ R
-        e_R = np.empty((R.shape[0], 3))
-        e_R[:, 0] = 0.5 * (M[:, 2, 1] - M[:, 1, 2])
-        e_R[:, 1] = 0.5 * (M[:, 0, 2] - M[:, 2, 0])
-        e_R[:, 2] = 0.5 * (M[:, 1, 0] - M[:, 0, 1])
+        M = (np.transpose(R_d, (0, 2, 1)) @ R).reshape(-1, 9)
+        e_R = 0.5 * (M[:, _VEE_P] - M[:, _VEE_M])      # (M21 - M12, M02 - M20, M10 - M01) / 2
         tau = -self.kR * e_R - self.kW * W + cross(W, W * self.J)
         return tau, e_R
 

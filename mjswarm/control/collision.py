@@ -12,6 +12,11 @@ centre is below ``gains.collision_min_altitude`` ignores the law (it is on or ju
 the ground; the code applies it only near the flight altitude). Pairs come from a
 scipy cKDTree (``query_pairs``), never an N x N Python loop.
 
+With ``gains.collision_lookahead > 0`` (mjswarm) Eq. 10 is evaluated at the predicted
+distance ``d - lookahead * closing speed``, so fast-closing pairs react earlier; the
+neighbour set is then taken with r_d + lookahead * (largest closing speed bound) -- in
+practice r_d + lookahead * 2 * v_cap, see :func:`collision_avoidance`.
+
 Eq. 10 is singular at ``||p_ij|| = r_s`` (and Alg. 2 applies it only inside r_s, where
 1/(d - r_s)^2 is finite again but huge): mjswarm bounds the spring term of each pair to
 ``gains.collision_u_max``, i.e. ``|k_c1 p_c| = min(k_c1/(d - r_s)^2, collision_u_max)``,
@@ -44,17 +49,28 @@ def neighbour_pairs(p: np.ndarray, radius: float | None) -> np.ndarray:
 
 
 def pair_spring(d: np.ndarray, gains: SwarmGains) -> np.ndarray:
-    """Magnitude of ``k_c1 p_c`` (Eq. 10) for centre distances ``d``, bounded by collision_u_max."""
-    gap2 = (np.asarray(d, float) - gains.r_s) ** 2
+    """Magnitude of ``k_c1 p_c`` (Eq. 10) for centre distances ``d``, bounded by collision_u_max.
+
+    With ``gains.collision_fade`` (mjswarm, default) the bounded term is faded in linearly
+    over the detection shell, ``x clip((r_d - d)/(r_d - r_s), 0, 1)``, so it is continuous
+    at d = r_d instead of jumping from 0 to the bound (k_c1/(d - r_s)^2 >= k_c1 there)."""
+    d = np.asarray(d, float)
+    gap2 = (d - gains.r_s) ** 2
     with np.errstate(divide="ignore"):
         mag = np.where(gap2 > 0, gains.k_c1 / np.where(gap2 > 0, gap2, 1.0), np.inf)
-    return np.minimum(mag, gains.collision_u_max)
+    mag = np.minimum(mag, gains.collision_u_max)
+    if gains.collision_fade:
+        mag = mag * np.clip((gains.r_d - d) / (gains.r_d - gains.r_s), 0.0, 1.0)
+    return mag
 
 
 def collision_avoidance(p: np.ndarray, v: np.ndarray, gains: SwarmGains) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 9-10 / Alg. 2 for all UAVs: returns ``(u_c (N, 3), pairs (M, 2))``."""
     rule = gains.collision_neighbours
     radius = {"safety": gains.r_s, "detection": gains.r_d, "all": None}[rule]
+    if radius is not None and gains.collision_lookahead > 0:
+        # pairs the predicted distance can bring inside the radius: closing speed <= 2 max speed
+        radius = radius + gains.collision_lookahead * 2.0 * float(np.max(np.linalg.norm(v, axis=1), initial=0.0))
     pairs = neighbour_pairs(p, radius)
     u = np.zeros_like(p, dtype=float)
     if len(pairs) == 0:
@@ -63,8 +79,9 @@ def collision_avoidance(p: np.ndarray, v: np.ndarray, gains: SwarmGains) -> tupl
     pij = p[j] - p[i]
     d = np.linalg.norm(pij, axis=1)
     e = np.where(d[:, None] > 1e-9, pij / np.maximum(d, 1e-9)[:, None], np.array([1.0, 0.0, 0.0]))
-    spring = pair_spring(d, gains)[:, None] * e          # k_c1 p_c, bounded
     vij = v[j] - v[i]
+    closing = np.maximum(0.0, -np.sum(vij * e, axis=1))
+    spring = pair_spring(d - gains.collision_lookahead * closing, gains)[:, None] * e   # k_c1 p_c, bounded
     uij = -spring + gains.k_c2 * vij                     # Eq. 9 for i (j gets the negative)
     np.add.at(u, i, uij)
     np.add.at(u, j, -uij)

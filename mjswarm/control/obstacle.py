@@ -36,13 +36,16 @@ alpha = pi/2 inside r_s; 'literal' uses the centre distance and alpha = 0 outsid
 obstacles; 'all' over all of them once one is detected (text and code). The k_o2
 damping acts only while something is detected.
 
-Guard (mjswarm, see docs/paper-choices.md): with the cage clearance
-``g = d_surface - R`` (R the cage radius) and ``phi = 1 - g/r_s`` on ``g < r_s``,
+Guard (mjswarm, see docs/paper-choices.md): with the approach speed
+``w = max(0, -(v_i - v_k).n_ik)``, the predicted cage clearance
+``g = d_surface - R - guard_lookahead * w`` (R the cage radius) and
+``phi = max(0, 1 - g/r_s)``,
 
-    u_g = sum_k phi_ik (guard_gain + guard_damping * max(0, -(v_i - v_k).n_ik)) n_ik
+    u_g = sum_k phi_ik (guard_gain + guard_damping * w) n_ik
 
-for every obstacle and building regardless of the field of view: zero outside the r_s
-shell, growing linearly to guard_gain at contact, plus damping of the approach speed.
+for every obstacle and building regardless of the field of view: zero while the cage is
+more than r_s (plus the lookahead distance) from the surface, growing linearly to
+guard_gain at contact, plus damping of the approach speed.
 """
 from __future__ import annotations
 
@@ -211,8 +214,8 @@ def guard(v: np.ndarray, n: np.ndarray, d_surface: np.ndarray, v_obs: np.ndarray
     walls.box_surface, ``v_obs`` (K,3) the surfaces' velocities."""
     if n.shape[1] == 0:
         return np.zeros((len(v), 3))
-    g = d_surface - cage_radius
-    phi = np.clip(1.0 - g / gains.r_s, 0.0, None)
     approach = np.maximum(0.0, -np.sum((v[:, None, :] - v_obs[None, :, :]) * n, axis=-1))
+    g = d_surface - cage_radius - gains.guard_lookahead * approach
+    phi = np.clip(1.0 - g / gains.r_s, 0.0, None)
     mag = phi * (gains.guard_gain + gains.guard_damping * approach)
     return np.sum(mag[..., None] * n, axis=1)

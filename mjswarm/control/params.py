@@ -32,10 +32,15 @@ class SwarmGains:
     u_max: float = 6.0                                # mjswarm: |u_i| bound (m/s^2), Eq. 27
     # mjswarm: bound of the Eq. 10 term near ||p_ij|| = r_s (and inside it), m/s^2
     collision_u_max: float = 6.0
+    # mjswarm: fade the bounded Eq. 10 term in linearly from r_d (0) to r_s (collision_u_max)
+    collision_fade: bool = True
+    # mjswarm: evaluate Eq. 10 at d - collision_lookahead * closing speed (s); 0 = the paper
+    collision_lookahead: float = 0.3
     # mjswarm: the omnidirectional guard (r_s sphere) around obstacles and buildings
     guard: bool = True
     guard_gain: float = 8.0                           # m/s^2 at contact (linear from 0 at r_s cage clearance)
     # mjswarm: literal-paper switches
+    guard_lookahead: float = 0.6                      # mjswarm: s of approach speed added to the guard shell
     guard_damping: float = 4.0                        # mjswarm: guard damping on the approach speed (1/s)
     # mjswarm: clip ||p_i - c_i|| in Eq. 8 to this length (m); 0 = off (the paper)
     formation_error_max: float = 0.0
@@ -62,7 +67,8 @@ class SwarmGains:
         for name in ("r_d", "r_s", "k_c1", "k_r", "k_o1", "u_max", "collision_u_max", "guard_gain",
                      "heading_min_speed"):
             require_positive(f"gains.{name}", getattr(self, name))
-        for name in ("k_c2", "k_o2", "guard_damping", "formation_error_max", "collision_min_altitude"):
+        for name in ("k_c2", "k_o2", "guard_damping", "formation_error_max", "collision_min_altitude",
+                     "guard_lookahead", "collision_lookahead"):
             require_positive(f"gains.{name}", getattr(self, name), allow_zero=True)
         if not 0 < self.fov_deg <= 180:
             raise ConfigError(f"gains.fov_deg must be in (0, 180], got {self.fov_deg!r}")

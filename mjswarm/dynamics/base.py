@@ -46,7 +46,9 @@ class Dynamics:
         self.mass = float(world.airframe.mass)
         self._u = np.zeros((self.n, 3))
         self._yaw = np.zeros(self.n)
-        self._time = float(self.data.time)
+        self._t0 = float(self.data.time)
+        self._steps = 0                      # physics steps taken by this backend
+        self._time = self._t0
         self._warn_seen = self.data.warning.number.copy()
         self._moving = bool(world.moving_obstacles.size)
         self.rotor_thrusts = np.zeros((self.n, 4))
@@ -54,8 +56,14 @@ class Dynamics:
     # -------------------------------------------------------------- time
     @property
     def time(self) -> float:
-        """Simulated time (s), tracked here as well so a MuJoCo auto-reset cannot hide it."""
+        """Simulated time (s): start time + steps * dt, tracked here so that a MuJoCo
+        auto-reset (which zeroes ``data.time``) cannot hide it."""
         return self._time
+
+    @property
+    def steps(self) -> int:
+        """Physics steps taken through this backend."""
+        return self._steps
 
     # -------------------------------------------------------------- commands
     def _check_command(self, u, yaw):
@@ -103,7 +111,8 @@ class Dynamics:
                 info = int(self.data.warning[int(w)].lastinfo)
                 msgs.append(f"{name} ({what}; MuJoCo info {info})")
             raise SimulationError(
-                f"MuJoCo warning at t = {self._time:.4f} s (dynamics {self.name!r}, {self.n} drones): "
+                f"MuJoCo warning in the physics step t = {self._time - self.dt:.4f} -> {self._time:.4f} s "
+                f"(dynamics {self.name!r}, {self.n} drones): "
                 + "; ".join(msgs))
 
     # -------------------------------------------------------------- stepping
@@ -129,7 +138,8 @@ class Dynamics:
                 f"MuJoCo failed at t = {self._time:.4f} s (dynamics {self.name!r}, {self.n} drones): "
                 f"{str(exc).strip()}; the contact/constraint arena is too small: pass a larger "
                 "build_world(memory=...) or keep the drones apart") from exc
-        self._time += self.dt
+        self._steps += 1
+        self._time = self._t0 + self._steps * self.dt   # no float drift from repeated += dt
 
     # -------------------------------------------------------------- helpers
     def hover_thrust(self) -> float:

@@ -40,7 +40,7 @@ class FullDynamics(Dynamics):
         self._angvel_idx = d[:, None] + np.arange(3, 6)
         self._body = world.drone_body
         self.thrust_path = world.thrust_path
-        tau = world.airframe.motor_tau
+        tau = world.airframe.motor_tau if getattr(world, "motor_lag", True) else 0.0
         m = self.model
         if self.thrust_path == "actuator":
             self._act_ids = world.rotor_actuator.reshape(-1)
@@ -121,7 +121,9 @@ class FullDynamics(Dynamics):
                 self.rotor_thrusts = f_cmd
             d.ctrl[self._act_ids] = f_cmd.reshape(-1)
         else:
-            f = self._f_state                       # thrust acting during this step
+            # thrust acting during this step: the lagged rotor state (as MuJoCo's actuator
+            # with actearly=false), or the command itself without a lag
+            f = self._f_state if self.motor_tau > 0 else f_cmd
             w = self.mixer.wrench(f)                # (N, 4) [T, tau_body]
             xf = self._xfrc
             xf[:, :3] = w[:, :1] * R[:, :, 2]

@@ -27,7 +27,13 @@ MJCF actuators cannot disagree.
 from __future__ import annotations
 
 import numpy as np
-from dm_control import mjcf
+import warnings
+
+with warnings.catch_warnings():
+    # without MUJOCO_GL, dm_control probes GLFW at import and warns on headless machines;
+    # mjcf needs no renderer (mjswarm.render picks its own backend)
+    warnings.simplefilter("ignore")
+    from dm_control import mjcf
 
 from .airframe import Airframe
 

@@ -27,7 +27,13 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from dm_control import mjcf
+import warnings
+
+with warnings.catch_warnings():
+    # without MUJOCO_GL, dm_control probes GLFW at import and warns on headless machines;
+    # mjcf needs no renderer (mjswarm.render picks its own backend)
+    warnings.simplefilter("ignore")
+    from dm_control import mjcf
 
 from ..errors import ConfigError, require_choice, require_positive
 from .airframe import GRAVITY, Airframe
@@ -90,6 +96,7 @@ class World:
     rotor_actuator: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), int))
     camera_names: tuple[str, ...] = ()
     extent: tuple[tuple[float, float, float], tuple[float, float, float]] = ((0, 0, 0), (1, 1, 1))
+    motor_lag: bool = True
     _xml: str = ""
 
     # ------------------------------------------------------------------ model I/O
@@ -193,7 +200,8 @@ def build_world(n_drones: int, *, airframe: Airframe = Airframe(), dynamics: str
       extent: optional ((x0, y0, z0), (x1, y1, z1)) the cameras and ground must cover
         (e.g. the flight path), in addition to drones, buildings and obstacles.
       integrator: MuJoCo integrator name (``implicitfast`` default, see docs/dynamics.md).
-      motor_lag: model airframe.motor_tau as actuator dynamics (full, actuator path).
+      motor_lag: model airframe.motor_tau (actuator dynamics, or the same lag in numpy for
+        the xfrc path); False: rotor thrust follows its command within the step.
       memory: MuJoCo arena size (``<size memory>``, e.g. ``"64M"``); default grows with N.
     """
     if not isinstance(n_drones, (int, np.integer)) or isinstance(n_drones, bool) or n_drones < 1:
@@ -240,25 +248,23 @@ def build_world(n_drones: int, *, airframe: Airframe = Airframe(), dynamics: str
     root.visual.map.znear = 0.01
     root.visual.map.zfar = 30.0  # relative to the model extent
     root.visual.headlight.ambient = [0.35, 0.35, 0.35]
-    root.visual.headlight.diffuse = [0.5, 0.5, 0.5]
+    root.visual.headlight.diffuse = [0.4, 0.4, 0.4]
     root.asset.add("texture", name="skybox", type="skybox", builtin="gradient",
                    rgb1=[0.55, 0.7, 0.9], rgb2=[0.95, 0.97, 1.0], width=512, height=512)
-    root.asset.add("texture", name="grid", type="2d", builtin="checker", rgb1=[0.32, 0.36, 0.32],
-                   rgb2=[0.38, 0.42, 0.38], width=512, height=512, mark="edge", markrgb=[0.5, 0.5, 0.5])
-    root.asset.add("material", name="grid", texture="grid", texrepeat=[1, 1], texuniform=True,
-                   reflectance=0.05)
-    root.asset.add("material", name="building", rgba=[0.62, 0.6, 0.58, 1.0], reflectance=0.1)
+    # 2 m checker squares (texuniform: texrepeat per metre), no edge marks (they alias far away)
+    root.asset.add("texture", name="grid", type="2d", builtin="checker", rgb1=[0.33, 0.37, 0.33],
+                   rgb2=[0.39, 0.43, 0.39], width=256, height=256)
+    root.asset.add("material", name="grid", texture="grid", texrepeat=[0.25, 0.25], texuniform=True,
+                   reflectance=0.02)
+    root.asset.add("material", name="building", rgba=[0.55, 0.53, 0.5, 1.0], reflectance=0.0,
+                   specular=0.1, shininess=0.1)
     root.asset.add("material", name="obstacle", rgba=[0.85, 0.25, 0.2, 1.0])
     root.asset.add("material", name="obstacle_moving", rgba=[0.95, 0.55, 0.1, 1.0])
 
     wb = root.worldbody
-    half = np.maximum((hi[:2] - lo[:2]) / 2 + 30.0, 30.0)
-    wb.add("geom", name="ground", type="plane", pos=[center[0], center[1], 0.0],
-           size=[float(half[0]), float(half[1]), 0.1], material="grid",
-           contype=STATIC_CONTYPE, conaffinity=STATIC_CONAFFINITY, condim=3)
     light_h = float(hi[2] + 30.0)
     wb.add("light", name="sun", directional=True, castshadow=True, pos=[center[0], center[1], light_h],
-           dir=[0.3, 0.2, -1.0], diffuse=[0.7, 0.7, 0.7], specular=[0.1, 0.1, 0.1])
+           dir=[0.3, 0.2, -1.0], diffuse=[0.55, 0.55, 0.55], specular=[0.1, 0.1, 0.1])
     wb.add("light", name="fill", directional=True, castshadow=False, pos=[center[0], center[1], light_h],
            dir=[-0.3, -0.2, -1.0], diffuse=[0.3, 0.3, 0.3], specular=[0, 0, 0])
 
@@ -270,11 +276,19 @@ def build_world(n_drones: int, *, airframe: Airframe = Airframe(), dynamics: str
     top_pos = np.array([center[0], center[1], hi[2] + dist])
     wb.add("camera", name="top", pos=top_pos.tolist(), xyaxes=[1, 0, 0, 0, 1, 0], fovy=45)
     side_d = max(0.5 * (hi[0] - lo[0]) / (tan * 16 / 9), 0.5 * (hi[2] + 2) / tan, 8.0) * 1.15
-    side_pos = np.array([center[0], lo[1] - side_d, zc])
+    side_pos = np.array([center[0], lo[1] - side_d, zc + 0.15 * side_d])
     wb.add("camera", name="side", pos=side_pos.tolist(), xyaxes=_look_at(side_pos, look), fovy=45)
     ov_dir = np.array([-0.45, -0.75, 0.55])
     ov_pos = look + ov_dir / np.linalg.norm(ov_dir) * 0.9 * max(span, 10.0)
     wb.add("camera", name="overview", pos=ov_pos.tolist(), xyaxes=_look_at(ov_pos, look), fovy=45)
+    # ground plane: covers the world and every camera position, with a margin
+    cam_xy = np.array([top_pos[:2], side_pos[:2], ov_pos[:2]])
+    g_lo = np.minimum(lo[:2], cam_xy.min(axis=0)) - 30.0
+    g_hi = np.maximum(hi[:2], cam_xy.max(axis=0)) + 30.0
+    g_c, half = (g_lo + g_hi) / 2, (g_hi - g_lo) / 2
+    wb.add("geom", name="ground", type="plane", pos=[float(g_c[0]), float(g_c[1]), 0.0],
+           size=[float(half[0]), float(half[1]), 0.1], material="grid",
+           contype=STATIC_CONTYPE, conaffinity=STATIC_CONAFFINITY, condim=3)
 
     # buildings: static boxes
     b_elems = []
@@ -361,7 +375,8 @@ def build_world(n_drones: int, *, airframe: Airframe = Airframe(), dynamics: str
         geom_kind=kind, geom_index=index, drone_body=drone_body, obstacle_mocap=obstacle_mocap,
         obstacle_geom=obstacle_geom, building_geom=building_geom, drone_geom=drone_geom,
         timestep=float(timestep), drone_qpos_adr=qadr, drone_dof_adr=dadr, rotor_actuator=rotor_act,
-        camera_names=cams, extent=(tuple(map(float, lo)), tuple(map(float, hi))), _xml=xml,
+        camera_names=cams, extent=(tuple(map(float, lo)), tuple(map(float, hi))),
+        motor_lag=bool(motor_lag and airframe.motor_tau > 0), _xml=xml,
     )
 
 
