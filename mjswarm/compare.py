@@ -797,6 +797,9 @@ def draw_figures(full_log: Mapping[str, Any], point_log: Mapping[str, Any], scen
     axs[0].set_ylabel("centre distance (m)")
     axs[0].legend(fontsize=8)
     axs[1].axhline(0.0, color="tab:red", lw=0.8)
+    lows = [float(np.min(ln.get_ydata())) for ln in axs[1].lines if len(ln.get_ydata()) > 2]
+    if lows:
+        axs[1].set_ylim(min(-0.2, min(lows) - 0.2), max(3.0, 2 * max(scenario.gains.r_s, 0.5)))
     axs[1].set_ylabel("surface clearance (m)"), axs[1].set_xlabel("t (s)")
     if axs[1].lines[1:]:
         axs[1].legend(fontsize=8)

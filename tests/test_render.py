@@ -253,3 +253,20 @@ def test_built_world_renders_drones_visible():
         assert np.abs(a[iv - 2:iv + 3, iu - 2:iu + 3] - b[iv - 2:iv + 3, iu - 2:iu + 3]).mean() > 20
     finally:
         rr.close()
+
+
+def test_render_runs_side_by_side_and_measure_fps(tmp_path):
+    import imageio.v3 as iio
+
+    w = _tiny_world(2)
+    log, _ = _sim_log(w, n_samples=4)
+    other = {**log, "pos": log["pos"] + [0.0, 2.0, 0.0]}
+    out = tmp_path / "cmp.mp4"
+    res = R.render_runs([log, other], out, labels=["full", "point"], cameras=("overview", "top"), fps=10,
+                        speed=0.3, size=(96, 64), worlds=[w, w], workers=1, progress=False)
+    frames = iio.imread(out)
+    assert frames.shape == (res["frames"], 64, 4 * 96, 3) and res["frames"] == 11
+    # the two runs differ (drones shifted in y), so their halves differ
+    assert np.abs(frames[:, :, :192].astype(int) - frames[:, :, 192:].astype(int)).max() > 40
+    m = R.measure_render_fps(w, n_frames=3, size=(96, 64), warmup=1)
+    assert m["fps"] > 0 and m["n_frames"] == 3 and m["size"] == (96, 64)

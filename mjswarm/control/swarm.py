@@ -125,6 +125,15 @@ class SwarmController:
                 np.random.SeedSequence([self.seed, 1]))
         )
 
+    def set_formation_points(self, points) -> None:
+        """Replace the UAVs' formation points (N, 3), barrier frame, UAV order (tests, custom
+        formations); the formation-change state is reset and keeps working from them."""
+        pts = np.asarray(points, float)
+        if pts.shape != (self.n, 3):
+            raise ConfigError(f"formation points must have shape ({self.n}, 3), got {pts.shape}")
+        self.formation.base = pts.copy()
+        self.formation.reset()
+
     # ------------------------------------------------------------------ control
     def compute(self, t: float, p, v, obs_pos=None, obs_vel=None) -> ControlOutput:
         """Eq. 27 for all UAVs at time t from positions/velocities (N, 3) and obstacle centres
