@@ -269,6 +269,19 @@ def _summary_scalars(summary: Mapping[str, Any] | None, prefix: str = "") -> dic
     return out
 
 
+def _one_command_per_log_interval(log: Mapping[str, Any], scenario) -> bool:
+    t = np.asarray(log["t"], dtype=float)
+    lr = _arr(log, "log_rate_hz")
+    if lr is not None and np.ndim(lr) == 0 and float(lr) > 0:
+        log_rate = float(lr)
+    elif len(t) > 1:
+        log_rate = 1.0 / float(np.median(np.diff(t)))
+    else:
+        return True
+    ratio = log_rate / float(scenario.control_rate_hz)
+    return abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1
+
+
 def _model_metrics(log: Mapping[str, Any], which: str, scenario, airframe: Airframe,
                    summary: Mapping[str, Any] | None, deploy_time: float) -> dict[str, Any]:
     t = _req(log, "t", which).astype(float)
@@ -312,6 +325,8 @@ def _model_metrics(log: Mapping[str, Any], which: str, scenario, airframe: Airfr
     if which == "full" and thr is not None and thr.size:
         fmax = float(airframe.max_rotor_thrust)
         sat = (thr <= SATURATION_BAND * fmax) | (thr >= (1 - SATURATION_BAND) * fmax)   # (T,N,4)
+        # a drone whose four rotors are exactly 0 has not been stepped yet (the t = 0 sample)
+        sat &= (thr != 0.0).any(axis=2, keepdims=True)
         m["rotor_saturation_fraction"] = float(sat.any(axis=(1, 2)).mean())
         m["rotor_saturation_fraction_worst_drone"] = float(sat.any(axis=2).mean(axis=0).max())
         m["rotor_saturation_top_fraction"] = float(
@@ -324,8 +339,14 @@ def _model_metrics(log: Mapping[str, Any], which: str, scenario, airframe: Airfr
     q = _arr(log, "quat")
     m["max_tilt_deg"] = float(tilt_deg(q).max()) if q is not None and q.size else None
 
-    # how well u is realised: RMS |u - dv/dt| (point mass: ~0, a pipeline check)
+    # how well u is realised: RMS |u - dv/dt| (point mass: ~0, a pipeline check). Valid only
+    # when every log interval holds one command: the control period a whole multiple of
+    # the log period (e.g. not for a 50 Hz controller logged at 20 Hz).
     err = accel_tracking_error(log, rest_height=cage + 1e-3)
+    if not _one_command_per_log_interval(log, scenario):
+        err = np.full_like(err, np.nan)
+        m["accel_tracking_note"] = (f"not evaluated: control_rate_hz={scenario.control_rate_hz:g} is not the log "
+                                    "rate divided by a whole number, so u changes inside log intervals")
     ok = np.isfinite(err)
     m["accel_tracking_rms"] = _rms(err[ok]) if ok.any() else None
     m["accel_tracking_max"] = float(err[ok].max()) if ok.any() else None
@@ -535,13 +556,14 @@ def _resolve_scenario(scenario):
 
 
 _TABLE_ROWS = [
-    ("deviation RMS (m)", "deviation.rms", None),
+    ("deviation |p_full - p_point| RMS (m)", "deviation.rms", None),
     ("deviation max (m)", "deviation.max", None),
     ("deviation RMS calm / avoiding (m)", ("deviation.rms_calm", "deviation.rms_avoiding"), None),
     ("min pair distance, log (m)", "{m}.min_pair_distance", None),
     ("min pair distance, every step (m)", "{m}.summary.min_pair_distance_m", None),
     ("min pair distance t>=20 s (m)", "{m}.min_pair_distance_after_deploy", None),
     ("safety violations (<r_s episodes)", "{m}.safety_violations", None),
+    ("  summary: pair-samples < r_s", "{m}.summary.safety_violations", None),
     ("min obstacle clearance, log (m)", "{m}.min_obstacle_clearance", None),
     ("min obstacle clearance, every step (m)", "{m}.summary.min_obstacle_clearance_m", None),
     ("min building clearance (m)", "{m}.min_building_clearance", None),
@@ -566,8 +588,9 @@ def _fmt_stat(s: Mapping[str, Any] | None, nseeds: int) -> str:
     return txt
 
 
-def format_table(agg: Mapping[str, Mapping[str, Any]], nseeds: int, title: str = "") -> str:
-    """A plain-text table of aggregated metrics: mean [min, max] over seeds, full | point."""
+def format_table(agg: Mapping[str, Mapping[str, Any]], nseeds: int, title: str = "", *,
+                 markdown: bool = False) -> str:
+    """A plain-text (or Markdown) table of aggregated metrics: mean [min, max] over seeds, full | point."""
     rows = [("metric", "full", "point")]
     for label, key, _ in _TABLE_ROWS:
         if isinstance(key, tuple):
@@ -578,6 +601,8 @@ def format_table(agg: Mapping[str, Mapping[str, Any]], nseeds: int, title: str =
                          _fmt_stat(agg.get(key.format(m="point")), nseeds)))
         else:
             rows.append((label, _fmt_stat(agg.get(key), nseeds), ""))
+    if markdown:
+        return _markdown(rows, title)
     w = [max(len(r[i]) for r in rows) for i in range(3)]
     lines = [title] if title else []
     for k, r in enumerate(rows):
@@ -591,12 +616,24 @@ _SWEEP_COLS = [
     ("dev RMS", "deviation.rms"), ("dev max", "deviation.max"),
     ("minpair F", "full.min_pair_distance_after_deploy"), ("minpair P", "point.min_pair_distance_after_deploy"),
     ("coll F", "full.collisions.total"), ("coll P", "point.collisions.total"),
-    ("viol F", "full.safety_violations"), ("sat F", "full.rotor_saturation_fraction"),
+    ("viol F", "full.safety_violations"), ("viol P", "point.safety_violations"),
+    ("obsclr F", "full.min_obstacle_clearance"), ("obsclr P", "point.min_obstacle_clearance"),
+    ("sat F", "full.rotor_saturation_fraction"),
     ("tilt F", "full.max_tilt_deg"), ("track F", "full.accel_tracking_rms"), ("track P", "point.accel_tracking_rms"),
+    ("clear F", "full.time_to_clear"), ("clear P", "point.time_to_clear"),
 ]
 
 
-def format_sweep_table(key: str, cases: Sequence[Mapping[str, Any]]) -> str:
+def _markdown(rows: Sequence[Sequence[str]], title: str = "") -> str:
+    esc = [[c.replace("|", "\\|") for c in r] for r in rows]
+    lines = [f"**{title}**", ""] if title else []
+    lines.append("| " + " | ".join(esc[0]) + " |")
+    lines.append("|" + "---|" * len(esc[0]))
+    lines += ["| " + " | ".join(r) + " |" for r in esc[1:]]
+    return "\n".join(lines)
+
+
+def format_sweep_table(key: str, cases: Sequence[Mapping[str, Any]], *, markdown: bool = False) -> str:
     """One row per sweep value: mean over seeds of the key metrics (F = full, P = point)."""
     rows = [(key,) + tuple(c for c, _ in _SWEEP_COLS)]
     for c in cases:
@@ -606,6 +643,8 @@ def format_sweep_table(key: str, cases: Sequence[Mapping[str, Any]]) -> str:
             s = agg.get(k)
             vals.append("-" if not s or s.get("mean") is None else f"{s['mean']:.3g}")
         rows.append((str(c["value"]),) + tuple(vals))
+    if markdown:
+        return _markdown(rows)
     w = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     lines = []
     for k, r in enumerate(rows):

@@ -16,7 +16,10 @@ Two accumulators, both vectorised over drones, fed by :mod:`mjswarm.sim`:
     * the ground counts only after that drone's take-off (its altitude once exceeded
       ``takeoff_altitude``, default 0.5 m): resting on the ground before lift-off is no
       collision;
-    * ``contact_steps``: physics steps x pairs in contact, by kind.
+    * ``contact_steps``: physics steps x pairs in contact, by kind;
+    * ``collision_pairs``: distinct pairs ever in contact, by kind (a drone pushed
+      repeatedly against an obstacle, bouncing off and back every ~0.1 s, makes one
+      event per re-contact but one pair).
 
 :class:`KinematicMetrics`
     * every physics step: minimum centre-to-centre pair distance (all pairs, all time),
@@ -106,8 +109,11 @@ class ContactTracker:
         if n == 0:
             return
         c = data.contact
-        g = c.geom
-        self.update_arrays(t, g[:n, 0], g[:n, 1], c.dist[:n])
+        g = getattr(c, "geom", None)
+        if g is None:  # pragma: no cover - MuJoCo < 3.1 has only geom1 / geom2
+            self.update_arrays(t, c.geom1[:n], c.geom2[:n], c.dist[:n])
+        else:
+            self.update_arrays(t, g[:n, 0], g[:n, 1], c.dist[:n])
 
     def update_arrays(self, t: float, geom1, geom2, dist) -> None:
         """Process contacts given as geom id arrays and signed distances (ncon,)."""
@@ -168,6 +174,13 @@ class ContactTracker:
     def contact_steps(self) -> dict:
         """Physics steps x pairs in contact (dist <= 0), by kind."""
         return {KIND_KEYS[k]: int(self._step_counts[k]) for k in KIND_KEYS}
+
+    @property
+    def collision_pairs(self) -> dict:
+        """Distinct body pairs that were ever in contact, by kind (a drone rattling against
+        one obstacle gives several events but one pair)."""
+        counts = np.bincount((self._mem_keys // self._m) % _NK, minlength=_NK)
+        return {KIND_KEYS[k]: int(counts[k]) for k in KIND_KEYS}
 
     @property
     def n_events(self) -> int:

@@ -269,7 +269,7 @@ def _draw_world_3d(ax, sc, t_end, xrange=(-np.inf, np.inf)):
     u, v = np.mgrid[0:2 * np.pi:14j, 0:np.pi:8j]
     for b in sc.buildings:
         x0, x1 = max(b.lo[0], xrange[0]), min(b.hi[0], xrange[1])
-        if x1 <= x0:
+        if x1 - x0 < 5.0:  # a sliver at the window's edge only confuses the 3D view
             continue
         x = [x0, x1, x1, x0, x0]
         y = [b.lo[1], b.lo[1], b.hi[1], b.hi[1], b.lo[1]]

@@ -24,9 +24,11 @@ When it is unset and there is no display, :func:`ensure_gl` probes ``egl`` and t
 ``mujoco`` lazily, so importing it (e.g. for :data:`PALETTE`) never touches GL.
 
 Speed under software rendering (Mesa llvmpipe, no GPU): shadows, reflections and
-multisampling cost several times the frame time, so they are off unless
-``shadows=True``; the built-in meshes are tessellated coarsely. Long videos render in
-parallel processes (``workers``), each replaying a chunk of frames from the log.
+multisampling cost ~12x the frame time, so ``shadows=None`` (the default) turns them
+on only with a hardware GL renderer; in this fast mode the built-in meshes are
+tessellated coarsely and the textured ground becomes a plain one with grid lines.
+Videos may render in parallel processes (``workers``), each replaying chunks of frames
+from the log. Numbers: docs/rendering.md.
 """
 from __future__ import annotations
 
@@ -190,6 +192,35 @@ def _make_renderer(model, height: int, width: int, max_geom: int):
         ) from None
 
 
+_SOFTWARE_GL: bool | None = None
+
+
+def gl_renderer_name() -> str:
+    """GL_RENDERER of the backend (e.g. 'llvmpipe (LLVM 15.0.6, 256 bits)'), from a tiny
+    probe context; 'unknown' when it cannot be read."""
+    mujoco = _mj()
+    m = mujoco.MjModel.from_xml_string("<mujoco><worldbody><geom size='0.1'/></worldbody></mujoco>")
+    r = _make_renderer(m, 16, 16, 10)
+    try:
+        from OpenGL import GL
+
+        return GL.glGetString(GL.GL_RENDERER).decode()
+    except Exception:  # noqa: BLE001
+        return "unknown"
+    finally:
+        r.close()
+
+
+def is_software_gl() -> bool:
+    """True under CPU rasterisers (Mesa llvmpipe/softpipe, SwiftShader, OSMesa) or when unknown."""
+    global _SOFTWARE_GL
+    if _SOFTWARE_GL is None:
+        name = gl_renderer_name().lower()
+        _SOFTWARE_GL = name == "unknown" or any(k in name for k in ("llvmpipe", "softpipe", "swiftshader",
+                                                                    "software", "swrast", "lavapipe"))
+    return _SOFTWARE_GL
+
+
 # ---------------------------------------------------------------------------- frame state
 @dataclass
 class FrameState:
@@ -224,6 +255,9 @@ class SceneConfig:
     cage_radius: float = 0.36
     extent: tuple = ((0.0, 0.0, 0.0), (10.0, 10.0, 5.0))   # (lo, hi) for the overview camera
     building_geoms: tuple[int, ...] = ()
+    ground_geoms: tuple[int, ...] = ()
+    obstacle_geoms: tuple[int, ...] = ()
+    grid_spacing: float = 5.0                                # ground grid lines (fast mode), m
 
 
 KIND_LABELS = {3: "UAV-UAV", 2: "obstacle", 1: "building", 0: "ground"}
@@ -235,7 +269,8 @@ class CameraRig:
     """Named views as free ``mjvCamera`` poses.
 
     chase: behind (-x) and above the smoothed flock centroid, looking along +x;
-    top: straight down on the smoothed centroid (+x right, +y up on screen);
+    top: orthographic, straight down on the smoothed centroid (+x right, +y up on
+    screen, ``vis.global.fovy`` metres tall, 45 m by default);
     side: from -y, level with the flock (+x right), buildings drawn translucent;
     overview: fixed, the whole world extent. A name that is an MJCF camera of the
     model (e.g. ``drone3/chase``) renders through that camera.
@@ -264,9 +299,10 @@ class CameraRig:
         if name == "chase":
             cam.lookat[:] = lookat + np.array([4.0, 0.0, 0.0])
             cam.distance, cam.azimuth, cam.elevation = self.chase_distance, self.chase_azimuth, self.chase_elevation
-        elif name == "top":
+        elif name == "top":  # orthographic map view; the vertical extent is vis.global.fovy metres
             cam.lookat[:] = lookat
-            cam.distance, cam.azimuth, cam.elevation = self.top_distance, 90.0, -89.9
+            cam.distance, cam.azimuth, cam.elevation = self.top_distance, 90.0, -90.0
+            cam.orthographic = 1
         elif name == "side":
             cam.lookat[:] = lookat
             cam.distance, cam.azimuth, cam.elevation = self.side_distance, 90.0, -4.0
@@ -351,9 +387,9 @@ class SwarmRenderer:
     """
 
     def __init__(self, model, config: SceneConfig, drone_geom_drone: np.ndarray | None = None, *,
-                 size=(640, 480), cameras: Sequence[str] = ("chase",), shadows: bool = False,
+                 size=(640, 480), cameras: Sequence[str] = ("chase",), shadows: bool | None = None,
                  focus: int | None = None, text: bool = True, max_geom: int | None = None,
-                 marker_scale: float = 0.011, labels: bool = True):
+                 marker_scale: float = 0.011, labels: bool | None = None):
         mujoco = _mj()
         import copy
 
@@ -364,13 +400,16 @@ class SwarmRenderer:
         self.width, self.height = w, h
         self.cameras = tuple(cameras) or ("chase",)
         self.config = config
+        if shadows is None:  # auto: on with a hardware GL renderer, off under software rendering
+            shadows = not is_software_gl()
         self.shadows = bool(shadows)
         if focus is not None and not 0 <= int(focus) < config.n_drones:
             raise ConfigError(f"focus={focus} is not a drone index (0..{config.n_drones - 1})")
         self.focus = None if focus is None else int(focus)
         self.text = text
         self.marker_scale = marker_scale
-        self.labels = bool(labels)  # drone numbers, 1-based as in the paper (UAV1 ... UAVN)
+        # drone numbers, 1-based as in the paper (UAV1 ... UAVN); default: views >= 300 px tall
+        self.labels = (h >= 300) if labels is None else bool(labels)
         m = copy.deepcopy(model)
         # the offscreen buffer must hold one view
         m.vis.global_.offwidth = max(int(m.vis.global_.offwidth), w)
@@ -381,6 +420,32 @@ class SwarmRenderer:
             m.vis.quality.numstacks = 6
             m.vis.quality.numquads = 1
             m.vis.quality.shadowsize = 0
+        # fast mode: a plain ground with grid lines drawn as scene lines; a textured ground
+        # costs ~25 % of the frame on llvmpipe
+        self._grid = None
+        if not self.shadows and config.ground_geoms:
+            for g in config.ground_geoms:
+                mat = int(m.geom_matid[g])
+                if mat >= 0:  # keep the material, drop its texture and highlights
+                    m.mat_texid[mat] = -1
+                    m.mat_rgba[mat] = (0.36, 0.40, 0.36, 1.0)
+                    m.mat_specular[mat] = 0.05
+                    m.mat_shininess[mat] = 0.0
+                    m.mat_reflectance[mat] = 0.0
+                else:
+                    m.geom_rgba[g] = (0.36, 0.40, 0.36, 1.0)
+            g0 = config.ground_geoms[0]
+            if m.geom_type[g0] == mujoco.mjtGeom.mjGEOM_PLANE and config.grid_spacing > 0:
+                c, hs = np.asarray(m.geom_pos[g0], float), np.asarray(m.geom_size[g0, :2], float)
+                sp = float(config.grid_spacing)
+                if hs.min() <= 0:
+                    hs = np.array([200.0, 200.0])
+                xs = np.arange(np.ceil((c[0] - hs[0]) / sp), np.floor((c[0] + hs[0]) / sp) + 1) * sp
+                ys = np.arange(np.ceil((c[1] - hs[1]) / sp), np.floor((c[1] + hs[1]) / sp) + 1) * sp
+                z = c[2] + 0.06
+                segs = [((x, c[1] - hs[1], z), (x, c[1] + hs[1], z)) for x in xs]
+                segs += [((c[0] - hs[0], y, z), (c[0] + hs[0], y, z)) for y in ys]
+                self._grid = np.asarray(segs, float)
         # one colour per drone, the plots' palette
         self.geom_drone = (np.full(m.ngeom, -1) if drone_geom_drone is None
                            else np.asarray(drone_geom_drone, int))
@@ -393,12 +458,13 @@ class SwarmRenderer:
         n = config.n_drones
         if max_geom is None:
             # model geoms + trails (<= 64 segments per drone) + per-drone markers + focus + Q + flashes
-            max_geom = m.ngeom + n * (64 + 6) + 200
+            max_geom = m.ngeom + n * (64 + 6) + 200 + (0 if self._grid is None else len(self._grid))
         self.max_geom = int(max_geom)
         self._r = _make_renderer(m, h, w, self.max_geom)
         self.rig = CameraRig(extent=config.extent)
         self.option = mujoco.MjvOption()
         self._building = np.asarray(config.building_geoms, int)
+        self._obstacle = np.asarray(config.obstacle_geoms, int)
 
     # -------------------------------------------------------------- geoms
     def _add(self, gtype, size, pos, mat=None, rgba=(1, 1, 1, 1)):
@@ -428,12 +494,22 @@ class SwarmRenderer:
         n = cfg.n_drones
         scn = self._r.scene
         camdist = float(np.linalg.norm(np.asarray(scn.camera[0].pos) - st.pos.mean(axis=0)))
-        # translucent buildings in the side view (they stand between camera and flock)
-        if cam_name == "side" and self._building.size:
+        if self._grid is not None:
+            for a, b in self._grid:
+                self._line(a, b, (0.22, 0.25, 0.22, 1.0), 1.0)
+        # translucent buildings in the side view (they stand between camera and flock), and
+        # translucent obstacles wherever they are nearer the camera than the flock
+        if self._building.size or self._obstacle.size:
+            campos = np.asarray(scn.camera[0].pos, float)
+            d_flock = float(np.linalg.norm(campos - st.pos.mean(axis=0)))
             for k in range(scn.ngeom):
                 g = scn.geoms[k]
-                if g.objtype == mj.mjtObj.mjOBJ_GEOM and g.objid in self._building:
+                if g.objtype != mj.mjtObj.mjOBJ_GEOM:
+                    continue
+                if cam_name == "side" and g.objid in self._building:
                     g.rgba[3] = 0.25
+                elif g.objid in self._obstacle and np.linalg.norm(np.asarray(g.pos) - campos) < d_flock - 3.0:
+                    g.rgba[3] = 0.4
         # barrier Q
         if st.barrier_origin is not None and st.barrier_size is not None:
             o = np.asarray(st.barrier_origin, float)
@@ -458,6 +534,12 @@ class SwarmRenderer:
                 r, g_, b = drone_color(i)
                 self._sphere(st.targets[i], 0.18, (r, g_, b, 0.55))
                 self._line(st.pos[i], st.targets[i], (r, g_, b, 0.35), 1.0)
+        # 3D runs: a stem from each drone that left the flight plane back to Q's altitude
+        if cfg.mode == "3d" and st.barrier_origin is not None:
+            zq = float(st.barrier_origin[2])
+            for i in np.flatnonzero(np.abs(st.pos[:, 2] - zq) > 0.25):
+                r, g_, b = drone_color(i)
+                self._line(st.pos[i], (st.pos[i, 0], st.pos[i, 1], zq), (r, g_, b, 0.9), 2.0)
         # halo markers: visible at any zoom
         rad = max(cfg.cage_radius * 1.4, self.marker_scale * camdist)
         for i in range(n):
@@ -481,7 +563,7 @@ class SwarmRenderer:
         for te, pe, _kind in st.events:
             age = st.t - te
             if 0.0 <= age <= 1.0:
-                self._sphere(pe, cfg.cage_radius * (1.5 + 3.0 * age), (1.0, 0.05, 0.05, 0.7 * (1.0 - age)))
+                self._sphere(pe, cfg.cage_radius * (2.0 + 4.0 * age), (1.0, 0.0, 0.0, 0.85 * (1.0 - age)))
 
     def _fov(self, p, d, cfg: SceneConfig) -> None:
         """FOV of Eq. 21 (cone, half-angle theta_FOV about v_i) or Eq. 12 (planar sector)."""
@@ -555,8 +637,9 @@ class SwarmRenderer:
         bottom, top = cam.frustum_bottom, cam.frustum_top
         half_h = (top - bottom) / 2
         half_w = half_h * self.width / self.height
-        xn = (xc * near / zc - cam.frustum_center) / half_w
-        yn = (yc * near / zc - (top + bottom) / 2) / half_h
+        scale = 1.0 if cam.orthographic else near / zc  # orthographic: frustum in metres
+        xn = (xc * scale - cam.frustum_center) / half_w
+        yn = (yc * scale - (top + bottom) / 2) / half_h
         return ((xn + 1) / 2 * self.width, (1 - yn) / 2 * self.height)
 
     def close(self) -> None:
@@ -661,14 +744,21 @@ class LogPlayback:
             cage_radius=float(world.airframe.collision_radius) if hasattr(world, "airframe") else 0.36,
             extent=(tuple(map(float, lo)), tuple(map(float, hi))),
             building_geoms=tuple(int(x) for x in getattr(world, "building_geom", ())),
+            ground_geoms=tuple(int(g) for g in np.flatnonzero(np.asarray(getattr(world, "geom_kind", ()), int) == 0)),
+            obstacle_geoms=tuple(int(x) for x in getattr(world, "obstacle_geom", ())),
         )
         self.barrier_size = tuple(sc.barrier.size) if sc is not None else None
         self.centroid = smooth_centroid(self.t, np.nanmean(self.pos, axis=1))
         self.event_t = np.asarray(log.get("event_t", np.zeros(0)), float)
         self.event_a = np.asarray(log.get("event_a", np.zeros(0, int)), int)
         self.event_kind = np.asarray(log.get("event_kind", np.zeros(0, int)), int)
+        self.event_b = np.asarray(log.get("event_b", np.full(self.event_t.size, -1)), int)
         self.event_pos = (np.stack([self._interp(self.pos, te)[a] for te, a in zip(self.event_t, self.event_a)])
                           if self.event_t.size else np.zeros((0, 3)))
+        # drone-drone events flash at the contact point (midway between the two drones)
+        dd = np.flatnonzero((self.event_kind == 3) & (self.event_b >= 0) & (self.event_b < self.n))
+        for j in dd:
+            self.event_pos[j] = 0.5 * (self.event_pos[j] + self._interp(self.pos, self.event_t[j])[self.event_b[j]])
 
     # -------------------------------------------------------------- interpolation
     def _w(self, t: float) -> tuple[int, int, float]:
@@ -857,14 +947,15 @@ def _parse_size(size) -> tuple[int, int]:
 def render_runs(run_dirs: Sequence, out_file, *, labels: Sequence[str] | None = None,
                 cameras: Sequence[str] = ("chase",), fps: float = 30.0, speed: float = 4.0,
                 size=(640, 480), start: float | None = None, end: float | None = None,
-                focus: int | None = None, workers: int | None = None, shadows: bool = False,
+                focus: int | None = None, workers: int | None = None, shadows: bool | None = None,
                 progress: bool = True, worlds: Sequence | None = None) -> dict:
     """Render several runs side by side (e.g. full | point) into one MP4 or GIF.
 
     Each run contributes ``len(cameras)`` views of ``size``; frame k shows simulated time
     ``start + k * speed / fps`` of every run. Frames render in ``workers`` processes
-    (spawned; default: CPU count for videos of more than 90 frames, else 1), each
-    replaying chunks of frames from the logs; the main process encodes.
+    (spawned; used for videos of more than 90 frames), each
+    replaying chunks of frames from the logs; the main process encodes. Default: one
+    process on machines with <= 2 cores (llvmpipe already uses both), else one per 2 cores.
 
     Returns ``{"frames", "seconds", "fps_rendered", "out", "size"}``.
     """
@@ -887,9 +978,15 @@ def render_runs(run_dirs: Sequence, out_file, *, labels: Sequence[str] | None = 
                   world=None if worlds is None else worlds[k])
              for k, (lg, lab) in enumerate(zip(logs, labels))]
     ensure_gl()
+    cpus = os.cpu_count() or 1
     if workers is None:
-        workers = (os.cpu_count() or 1) if len(times) > 90 and worlds is None else 1
+        # llvmpipe already rasterises on all cores from one process: on <= 2 cores extra
+        # processes only add start-up and frame-transfer cost (measured: 1 worker 24.7
+        # frames/s, 2 workers 13.5 on the 2-core machine); more cores: one per 2 cores
+        workers = 1 if (cpus <= 2 or len(times) <= 90) else min(cpus // 2, 8)
     workers = max(1, int(workers))
+    if worlds is not None:
+        workers = 1  # World objects (dm_control MJCF trees) do not travel to worker processes
     writer = _Writer(out_file, fps)
     bar = None
     if progress:
@@ -915,14 +1012,27 @@ def render_runs(run_dirs: Sequence, out_file, *, labels: Sequence[str] | None = 
             chunk = max(4, min(30, len(times) // (workers * 4) or 1))
             chunks = [times[k:k + chunk] for k in range(0, len(times), chunk)]
             ctx = mp.get_context("spawn")
-            with ctx.Pool(workers, initializer=_worker_init, initargs=(specs,)) as pool:
-                for frames in pool.imap(_worker_chunk, chunks):
-                    for fr in frames:
-                        writer.append(fr)
-                    if bar:
-                        bar.update(len(frames))
-    finally:
+            # share the cores between the workers' llvmpipe threads (inherited environment)
+            old_lp = os.environ.get("LP_NUM_THREADS")
+            os.environ.setdefault("LP_NUM_THREADS", str(max(1, cpus // workers)))
+            try:
+                with ctx.Pool(workers, initializer=_worker_init, initargs=(specs,)) as pool:
+                    for frames in pool.imap(_worker_chunk, chunks):
+                        for fr in frames:
+                            writer.append(fr)
+                        if bar:
+                            bar.update(len(frames))
+            finally:
+                if old_lp is None:
+                    os.environ.pop("LP_NUM_THREADS", None)
+    except BaseException:
         writer.close()
+        if writer.count == 0:  # nothing rendered (bad camera name, ...): leave no empty file
+            writer.path.unlink(missing_ok=True)
+        raise
+    else:
+        writer.close()
+    finally:
         if bar:
             bar.close()
     sec = time.perf_counter() - tic
@@ -932,7 +1042,8 @@ def render_runs(run_dirs: Sequence, out_file, *, labels: Sequence[str] | None = 
 
 def render_run(run_dir, out_file, cameras: Sequence[str] = ("chase",), fps: float = 30.0, speed: float = 4.0,
                size=(640, 480), start: float | None = None, end: float | None = None, focus: int | None = None,
-               workers: int | None = None, shadows: bool = False, progress: bool = True, world=None) -> dict:
+               workers: int | None = None, shadows: bool | None = None, progress: bool = True,
+               world=None) -> dict:
     """Remake a video of one run from ``RUN_DIR/log.npz`` without simulating again.
 
     Args:
@@ -944,8 +1055,9 @@ def render_run(run_dir, out_file, cameras: Sequence[str] = ("chase",), fps: floa
       size: (W, H) or "WxH" of each view.
       start, end: simulated time window (default: the whole log).
       focus: drone index whose r_d / r_s spheres and FOV are drawn.
-      workers: render processes (default: CPU count for long videos).
-      shadows: shadows, reflections and multisampling (slow without a GPU).
+      workers: render processes (default: 1 on <= 2 cores, else one per 2 cores, for long videos).
+      shadows: shadows, reflections and multisampling; None (default): on with a hardware
+        GL renderer, off under software rendering (they cost ~12x the frame time there).
       world: the run's World (default: rebuilt from the log's scenario_json).
     """
     return render_runs([run_dir], out_file, labels=None, cameras=cameras, fps=fps, speed=speed, size=size,
@@ -954,7 +1066,7 @@ def render_run(run_dir, out_file, cameras: Sequence[str] = ("chase",), fps: floa
 
 
 def render_frame(run_dir, t: float, *, cameras: Sequence[str] = ("chase",), size=(640, 480),
-                 focus: int | None = None, shadows: bool = False, world=None) -> np.ndarray:
+                 focus: int | None = None, shadows: bool | None = None, world=None) -> np.ndarray:
     """One frame of a run at simulated time t (for stills and tests)."""
     rr = _RunRenderer(run_dir, _parse_size(size), tuple(cameras), shadows, focus, world=world)
     try:
@@ -970,7 +1082,7 @@ def save_stills(run_dir, out_dir, times: Sequence[float], *, cameras: Sequence[s
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rr = _RunRenderer(run_dir, _parse_size(size), tuple(cameras), False, focus)
+    rr = _RunRenderer(run_dir, _parse_size(size), tuple(cameras), None, focus)
     paths = []
     try:
         for t in times:
@@ -983,12 +1095,14 @@ def save_stills(run_dir, out_dir, times: Sequence[float], *, cameras: Sequence[s
 
 
 def measure_render_fps(run_dir_or_world, n_frames: int = 60, *, size=(640, 480),
-                       cameras: Sequence[str] = ("chase",), shadows: bool = False, warmup: int = 3) -> dict:
+                       cameras: Sequence[str] = ("chase",), shadows: bool | None = None, warmup: int = 3) -> dict:
     """Frames per second of one render process (pose + overlays + render + read-back + text).
 
     ``run_dir_or_world``: a run directory / log (frames spread over the whole run) or a
     World (drones at their initial positions, lifted to 5 m, no log overlays).
-    Returns ``{"fps", "ms_per_frame", "n_frames", "size", "cameras", "gl", "renderer"}``.
+    Returns ``{"fps", "ms_per_frame", "cpu_ms_per_frame", "n_frames", "size", "shadows", "cameras",
+    "gl", "renderer", "mujoco"}``; ``cpu_ms_per_frame`` (CPU time of all the process's threads,
+    llvmpipe's included) is the cost of a frame independent of other load on the machine.
     """
     size = _parse_size(size)
     mujoco = _mj()
@@ -1005,10 +1119,11 @@ def measure_render_fps(run_dir_or_world, n_frames: int = 60, *, size=(640, 480),
         ts = np.linspace(pb.t0, pb.t1, max(int(n_frames), 1) + warmup)
         for t in ts[:warmup]:
             rr.frame(float(t))
-        tic = time.perf_counter()
+        tic, cpu = time.perf_counter(), time.process_time()
         for t in ts[warmup:]:
             rr.frame(float(t))
         sec = time.perf_counter() - tic
+        cpu = time.process_time() - cpu  # all threads of this process (llvmpipe's too)
         try:
             from OpenGL import GL
 
@@ -1018,7 +1133,8 @@ def measure_render_fps(run_dir_or_world, n_frames: int = 60, *, size=(640, 480),
     finally:
         rr.close()
     n = len(ts) - warmup
-    return {"fps": n / sec, "ms_per_frame": 1000 * sec / n, "n_frames": n, "size": size,
+    return {"fps": n / sec, "ms_per_frame": 1000 * sec / n, "cpu_ms_per_frame": 1000 * cpu / n,
+            "n_frames": n, "size": size, "shadows": rr.renderer.shadows,
             "cameras": tuple(cameras), "gl": os.environ.get("MUJOCO_GL", ""), "renderer": renderer,
             "mujoco": mujoco.__version__}
 
@@ -1028,7 +1144,7 @@ def cli_render(args) -> int:
     """``mjswarm render RUN_DIR [--camera NAME ...] [--fps F] [--speed S] [--size WxH] --out FILE``."""
     res = render_run(args.run_dir, args.out, cameras=tuple(args.camera or ("chase",)), fps=args.fps,
                      speed=args.speed, size=args.size, start=args.start, end=args.end, focus=args.focus,
-                     workers=args.workers, shadows=args.shadows, progress=True)
+                     workers=args.workers, shadows=True if args.shadows else None, progress=True)
     print(f"wrote {res['out']}: {res['frames']} frames of {res['size'][0]}x{res['size'][1]} per view "
           f"in {res['seconds']:.1f} s ({res['fps_rendered']:.1f} frames/s, {res['workers']} worker(s))")
     return 0

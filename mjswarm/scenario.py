@@ -282,7 +282,7 @@ def load_scenario(name_or_path: "str | os.PathLike | Scenario") -> "Scenario":
     if p.suffix.lower() in (".toml", ".json") or p.exists():
         if not p.is_file():
             raise ConfigError(
-                f"scenario file {s!r} does not exist; built-in scenarios: {', '.join(list_scenarios())}"
+                f"scenario file {s!r} does not exist or is not a file; built-in scenarios: {', '.join(list_scenarios())}"
             )
     else:
         p = _scenarios_dir() / f"{s}.toml"

@@ -18,7 +18,8 @@ Deterministic: spawn positions and Lloyd sampling come from ``scenario.seed``
 seed gives the same ``log.npz`` bit for bit.
 
 Output (``out_dir``, default ``runs/<scenario>-<dynamics>-s<seed>``): ``summary.json`` and
-``log.npz`` with the keys of docs/architecture.md. Both are rewritten atomically (temp
+``log.npz`` with the keys of docs/architecture.md, plus ``u_guard`` (the guard part of
+``u_obstacle``), ``initial_positions``, ``disable`` and ``log_rate_hz``. Both are rewritten atomically (temp
 file + ``os.replace``) every ``flush_every_s`` simulated seconds and at the end, also when
 the run is interrupted (Ctrl-C: ``"interrupted": true``) or fails (``"error"``), so a
 killed run still leaves a readable log of what it had.
@@ -141,6 +142,7 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
       ConfigError for invalid arguments; SimulationError if MuJoCo reports a warning;
       KeyboardInterrupt is re-raised after the partial log and summary are written.
     """
+    wall0 = time.perf_counter()
     from .dynamics import make_dynamics
     from .model.world import build_scenario_world
 
@@ -174,7 +176,8 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
         "t": np.zeros(T, f64), "pos": np.zeros((T, n, 3), f64), "vel": np.zeros((T, n, 3), f64),
         "quat": np.zeros((T, n, 4), f64), "u": np.zeros((T, n, 3), f64),
         "u_formation": np.zeros((T, n, 3), f64), "u_collision": np.zeros((T, n, 3), f64),
-        "u_obstacle": np.zeros((T, n, 3), f64), "thrust": np.zeros((T, n, 4), f64),
+        "u_obstacle": np.zeros((T, n, 3), f64), "u_guard": np.zeros((T, n, 3), f64),
+        "thrust": np.zeros((T, n, 4), f64),
         "targets": np.zeros((T, n, 3), f64), "obstacle_pos": np.zeros((T, K, 3), f64),
         "barrier_origin": np.zeros((T, 3), f64),
     }
@@ -191,7 +194,8 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
         "initial_positions": np.asarray(world.initial_positions, f64),
     }
     state = {"rows": 0, "step": 0, "interrupted": False, "error": None}
-    wall0 = time.perf_counter()
+    setup_s = time.perf_counter() - wall0     # world build + Lloyd (Alg. 1) + assignment
+    barrier_origin = getattr(getattr(ctrl, "formation", None), "origin", None)
 
     def snapshot() -> tuple[dict, dict]:
         r = state["rows"]
@@ -210,6 +214,7 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
             "sim_time_s": round(sim_t, 9),
             "duration_s": sc.duration,
             "wall_time_s": round(wall, 3),
+            "setup_time_s": round(setup_s, 3),
             "real_time_factor": round(sim_t / wall, 3) if wall > 0 else None,
             "physics_steps": state["step"],
             "timestep_s": dt,
@@ -217,7 +222,9 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
             "log_rate_hz": float(log_rate_hz),
             "collisions": tracker.collisions,
             "contact_steps": tracker.contact_steps,
+            "collision_pairs": tracker.collision_pairs,
             "collision_events": tracker.n_events,
+            "first_events": _describe_events(log, sc, limit=20),
             **km.summary(),
             "safety_violations_evaluated": f"pair-samples with ||p_ij|| < r_s = {sc.gains.r_s} m at the "
                                            f"control rate ({sc.control_rate_hz:g} Hz)",
@@ -246,11 +253,14 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
         L["u_formation"][r] = c.formation
         L["u_collision"][r] = c.collision
         L["u_obstacle"][r] = c.obstacle
+        g = getattr(c, "guard", None)
+        if g is not None:
+            L["u_guard"][r] = g      # the guard part of u_obstacle (mjswarm addition)
         L["thrust"][r] = dyn.rotor_thrusts
         L["targets"][r] = c.targets
         if K:
             L["obstacle_pos"][r] = world.obstacle_positions(t)
-        L["barrier_origin"][r] = b_origin + t * b_vel
+        L["barrier_origin"][r] = barrier_origin(t) if barrier_origin is not None else b_origin + t * b_vel
         state["rows"] = r + 1
 
     try:
@@ -327,6 +337,25 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
 _EMPTY = np.zeros((0, 3))
 
 
+def _describe_events(log: dict, sc: Scenario, limit: int = 20) -> list:
+    """The first ``limit`` collision events as readable dicts (t, kind, drone, other)."""
+    from .metrics import KIND_KEYS
+
+    out = []
+    for t, k, a, b in list(zip(log["event_t"], log["event_kind"], log["event_a"], log["event_b"]))[:limit]:
+        k, a, b = int(k), int(a), int(b)
+        if k == 3:
+            other = f"drone{b}"
+        elif k == 2:
+            other = sc.obstacles[b].name or f"obstacle{b}"
+        elif k == 1:
+            other = sc.buildings[b].name or f"building{b}"
+        else:
+            other = "ground"
+        out.append({"t": round(float(t), 4), "kind": KIND_KEYS.get(k, str(k)), "drone": a, "other": other})
+    return out
+
+
 def _fmt(v: Any) -> str:
     if v is None:
         return "-"
@@ -347,6 +376,7 @@ def format_summary(s: dict) -> str:
         f"{'':22}" + "".join(f"{k:>16}" for k in KIND_ORDER),
         f"{'collisions (events)':22}" + "".join(f"{s['collisions'][k]:>16}" for k in KIND_ORDER),
         f"{'contact steps':22}" + "".join(f"{s['contact_steps'][k]:>16}" for k in KIND_ORDER),
+        f"{'pairs in contact':22}" + "".join(f"{s.get('collision_pairs', {}).get(k, '-'):>16}" for k in KIND_ORDER),
         "",
     ]
     rows = [
@@ -361,6 +391,11 @@ def format_summary(s: dict) -> str:
                       f"x = {_fmt(s.get('completion_x_m'))})"),
     ]
     lines += [f"{k:28}{_fmt(v)}" for k, v in rows]
+    ev = s.get("first_events") or []
+    if ev:
+        lines.append("first collision events: " + "; ".join(
+            f"t={e['t']:.2f} s drone{e['drone']}-{e['other']}" for e in ev[:5])
+            + (f" (+{s.get('collision_events') - 5} more)" if s.get("collision_events", 0) > 5 else ""))
     return "\n".join(lines)
 
 

@@ -6,7 +6,7 @@ Writes, for NAME in paper-planar, paper-3d:
 * ``videos/NAME.mp4``: the whole run, chase view | side view (3D: the side view shows
   UAVs leaving the flight plane) or chase | top (planar), 640x480 each, 30 fps, 4x;
 * ``videos/NAME.gif``: a short, small loop of the formation change and avoidance
-  (chase view, 320x240) for the README (kept under ~3 MB);
+  (the same two views, 320x240 each) for the README (kept under ~3 MB);
 * ``videos/NAME-phases.png``: a 2x2 still of the deployment, formation change,
   avoidance and recovery, times chosen from the log (see ``phase_times``);
 * ``videos/figures/NAME/*.png``: the paper's figures (Fig. 7-11, commands); PNG + SVG of
@@ -83,13 +83,13 @@ def ensure_run(name: str, dynamics: str, rerun: bool) -> Path:
 def phases_png(run_dir: Path, out: Path, cams: tuple[str, ...], times: dict[str, float]) -> None:
     import imageio.v2 as iio
 
-    # the avoidance tile of a 3D run uses the side view: UAVs leaving the flight plane
-    side = "side" in cams
-    rrs = {c: render._RunRenderer(run_dir, (480, 360), (c,), False, None) for c in {cams[0], "side"}}
+    # the avoidance tile uses the second view: side (3D: UAVs leaving the flight plane)
+    # or top (planar: maneuvers in the plane, not hidden behind the cylinders)
+    rrs = {c: render._RunRenderer(run_dir, (480, 360), (c,), None, None) for c in set(cams[:2])}
     try:
         tiles = []
         for label, t in times.items():
-            cam = "side" if (label == "avoidance" and side) else cams[0]
+            cam = cams[1] if (label == "avoidance" and len(cams) > 1) else cams[0]
             img = rrs[cam].frame(float(t))
             render.draw_text(img, [label], xy=(6, img.shape[0] - 24), size=16, color=(255, 255, 120))
             tiles.append(img)
@@ -125,7 +125,7 @@ def main(argv=None) -> int:
         a = times["formation change"] - 4.0
         b = min(times["avoidance"] + 14.0, times["recovery"])
         gif = vids / f"{name}.gif"
-        res = render.render_run(run_dir, gif, cameras=("chase",), fps=8, speed=6, size=(320, 240), start=a,
+        res = render.render_run(run_dir, gif, cameras=cams, fps=8, speed=6, size=(320, 240), start=a,
                                 end=b, workers=1, progress=False)
         print(f"  {gif}: {res['frames']} frames, {gif.stat().st_size / 1e6:.2f} MB")
         png = vids / f"{name}-phases.png"

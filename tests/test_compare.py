@@ -124,6 +124,7 @@ def test_rotor_saturation_fraction_full_model_only():
     log["thrust"][10:30, 0, 2] = f * 0.995             # 20 samples at the top
     log["thrust"][25:45, 1, 0] = 0.005 * f             # 20 at the bottom, 5 overlapping in time
     log["thrust"][60:70, 2, 1] = 0.98 * f              # not within 1 %: not saturated
+    log["thrust"][0] = 0.0                             # not yet stepped (t = 0): not saturated
     r = C.compare_logs(log, log, _sc(), AF)
     assert r["full"]["rotor_saturation_fraction"] == pytest.approx(35 / T)
     assert r["full"]["rotor_saturation_fraction_worst_drone"] == pytest.approx(20 / T)
@@ -334,7 +335,7 @@ def test_comparison_json_matches_the_logs(calm_sweep):
             assert r[m]["collisions"]["drone"] == int((lg["event_kind"] == 3).sum())
         thr = logs["full"]["thrust"]
         f = Airframe().max_rotor_thrust
-        sat = ((thr <= 0.01 * f) | (thr >= 0.99 * f)).any(axis=(1, 2)).mean()
+        sat = (((thr <= 0.01 * f) | (thr >= 0.99 * f)) & (thr.sum(-1, keepdims=True) > 0)).any(axis=(1, 2)).mean()
         assert r["full"]["rotor_saturation_fraction"] == pytest.approx(sat)
 
 
@@ -365,3 +366,29 @@ def test_cli_compare_writes_json_table_and_figures(tmp_path, capsys):
     with pytest.raises(SystemExit):
         main(["compare"])
     assert main(["compare", str(path), "--out", str(out), "--sweep", "no_such_field=1", "--quiet"]) == 2
+
+
+def test_side_by_side_video_full_and_point(tmp_path):
+    pytest.importorskip("mjswarm.sim")
+    from mjswarm.errors import RenderError
+
+    try:
+        res = C.compare(_calm(duration=2.0), [0], tmp_path, video=True, progress=False, quiet=True,
+                        video_kw=dict(size=(160, 120), fps=5, speed=2, workers=1))
+    except RenderError as exc:  # no off-screen GL on this machine
+        pytest.skip(str(exc))
+    video = tmp_path / "seed0" / "full-vs-point.mp4"
+    assert res["per_seed"]["0"]["video"] == str(video)
+    import imageio.v2 as iio
+
+    reader = iio.get_reader(str(video))
+    assert reader.count_frames() >= 4
+    assert reader.get_data(0).shape[1] == 2 * 160   # full | point, one view each
+    reader.close()
+
+
+def test_tracking_not_evaluated_when_the_controller_outpaces_the_log():
+    a = _point_log(_wave)                                # 20 Hz log
+    r = C.compare_logs(a, a, _sc(control_rate_hz=50.0), AF)
+    assert r["point"]["accel_tracking_rms"] is None and "not evaluated" in r["point"]["accel_tracking_note"]
+    assert C.compare_logs(a, a, _sc(control_rate_hz=5.0), AF)["point"]["accel_tracking_rms"] < 1e-9

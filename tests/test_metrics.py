@@ -55,6 +55,7 @@ def test_separate_impacts_are_separate_events_but_chatter_is_not():
     assert tr.collisions["drone_building"] == 1
     feed(tr, range(100, 103), [(6, 2, -0.01)])   # apart 0.18 s: a new impact
     assert tr.collisions["drone_building"] == 2
+    assert tr.collision_pairs["drone_building"] == 1     # two impacts, one pair
     assert tr.contact_steps["drone_building"] == 12
     assert tr.events()["event_t"].tolist() == pytest.approx([0.0, 100 * DT])
     tr0 = tracker(rearm_s=0.0)                    # strict "after not touching" definition
@@ -70,6 +71,7 @@ def test_drone_pair_is_unordered_and_distinct_pairs_count_separately():
     assert tr.collisions["drone_drone"] == 1
     feed(tr, [2], [(6, 5, -0.01), (7, 5, -0.02), (1, 5, -0.01), (5, 2, -0.01)])
     assert tr.collisions == {"drone_drone": 2, "drone_obstacle": 0, "drone_building": 2, "drone_ground": 0}
+    assert tr.collision_pairs == tr.collisions
     ev = tr.events()
     pairs = set(zip(ev["event_kind"].tolist(), ev["event_a"].tolist(), ev["event_b"].tolist()))
     assert pairs == {(GEOM_DRONE, 0, 1), (GEOM_DRONE, 0, 2), (GEOM_BUILDING, 0, 0), (GEOM_BUILDING, 0, 1)}

@@ -68,30 +68,36 @@ def _data_at(world, pos):
     return d
 
 
-def test_frame_shape_and_drone_pixels_from_projection():
-    w = _tiny_world(2)
-    p = np.array([[0.0, 0.0, 2.0], [3.0, 0.0, 2.0]])
+@pytest.mark.parametrize("camera", ["overview", "top", "chase"])
+def test_frame_shape_and_drone_pixels_from_projection(camera):
+    w = _tiny_world(2, spacing=4.0)
+    p = np.array([[0.0, 0.0, 2.0], [4.0, 1.0, 2.0]])
     far = p + [0.0, 0.0, -500.0]  # "empty" scene: drones far below the ground
-    with _renderer(w, cameras=("overview", "top")) as r:
-        st = R.FrameState(t=0.0, pos=p)
-        img = r.render(_data_at(w, p), st)
+    with _renderer(w, cameras=(camera, "side")) as r:
+        img = r.render(_data_at(w, p), R.FrameState(t=0.0, pos=p))
         assert img.shape == (120, 320, 3) and img.dtype == np.uint8
-        r2 = _renderer(w, cameras=("overview",))
-        full = r2.render(_data_at(w, p), R.FrameState(t=0.0, pos=p))
+    with _renderer(w, cameras=(camera,)) as r2:
+        look = p.mean(axis=0)
+        full = r2.render(_data_at(w, p), R.FrameState(t=0.0, pos=p), lookat=look)
         cols_rows = [r2.project(x) for x in p]
-        empty = r2.render(_data_at(w, far), R.FrameState(t=0.0, pos=far), lookat=p.mean(axis=0))
-        r2.close()
+        empty = r2.render(_data_at(w, far), R.FrameState(t=0.0, pos=far), lookat=look)
+    assert full.shape == (120, 160, 3)
     for u, v in cols_rows:
         assert 5 < u < 155 and 5 < v < 115, (u, v)
         iu, iv = int(round(u)), int(round(v))
-        patch_full = full[iv - 2:iv + 3, iu - 2:iu + 3].astype(float)
-        patch_empty = empty[iv - 2:iv + 3, iu - 2:iu + 3].astype(float)
+        patch_full = full[iv - 1:iv + 2, iu - 1:iu + 2].astype(float)
+        patch_empty = empty[iv - 1:iv + 2, iu - 1:iu + 2].astype(float)
         # a drone is drawn where the camera matrices project it ...
         assert np.abs(patch_full - patch_empty).mean() > 25
         # ... and in the empty scene that spot is plain ground (uniform)
         assert patch_empty.std(axis=(0, 1)).max() < 4
-    # far from both drones the two frames agree: nothing drawn elsewhere
-    assert np.abs(full[:, :15].astype(int) - empty[:, :15].astype(int)).max() <= 2
+    # away from both drones the two frames agree: nothing drawn elsewhere
+    (u0, v0), (u1, v1) = cols_rows
+    far_mask = np.ones(full.shape[:2], bool)
+    for u, v in cols_rows:
+        yy, xx = np.ogrid[:120, :160]
+        far_mask &= (yy - v) ** 2 + (xx - u) ** 2 > 25 ** 2
+    assert np.abs(full.astype(int) - empty.astype(int))[far_mask].max() <= 2
 
 
 def _sim_log(world, n_samples=7, dt=0.1, substeps=10):
@@ -209,6 +215,15 @@ def test_bad_focus_and_size_are_config_errors():
         R._Writer("x.avi", 10)
 
 
+def test_unknown_camera_names_the_choices_and_leaves_no_file(tmp_path):
+    w = _tiny_world(2)
+    log, _ = _sim_log(w, n_samples=3)
+    out = tmp_path / "v.mp4"
+    with pytest.raises(ConfigError, match="chase, top, side, overview"):
+        R.render_run(log, out, cameras=("nope",), world=w, workers=1, progress=False)
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("backend", ["bogus", "osmesa-missing"])
 def test_unusable_gl_backend_gives_clear_message(tmp_path, backend):
     np.savez(tmp_path / "log.npz", t=np.array([0.0, 1.0]), pos=np.zeros((2, 1, 3)))
@@ -270,3 +285,40 @@ def test_render_runs_side_by_side_and_measure_fps(tmp_path):
     assert np.abs(frames[:, :, :192].astype(int) - frames[:, :, 192:].astype(int)).max() > 40
     m = R.measure_render_fps(w, n_frames=3, size=(96, 64), warmup=1)
     assert m["fps"] > 0 and m["n_frames"] == 3 and m["size"] == (96, 64)
+
+
+def test_software_gl_defaults_and_callers_model_untouched():
+    w = _tiny_world(2)
+    rgba = w.model.geom_rgba.copy()
+    samples = int(w.model.vis.quality.offsamples)
+    with _renderer(w) as r:
+        assert r.shadows == (not R.is_software_gl())
+        if not r.shadows:
+            assert r.model.vis.quality.offsamples == 0
+        # drones recoloured with the palette in the renderer's copy only
+        g = int(np.flatnonzero(R.drone_geom_map(w) == 1)[0])
+        np.testing.assert_allclose(r.model.geom_rgba[g, :3], R.drone_color(1), atol=1e-6)
+    np.testing.assert_array_equal(w.model.geom_rgba, rgba)
+    assert int(w.model.vis.quality.offsamples) == samples
+    with _renderer(w, shadows=True) as r:
+        assert r.shadows and r.model.vis.quality.offsamples == samples
+
+
+def test_parallel_workers_match_one_process(tmp_path):
+    """Frames rendered in 2 spawned workers (world rebuilt from scenario_json) == 1 process."""
+    import imageio.v3 as iio
+    from mjswarm.scenario import load_scenario, scenario_json
+
+    sc = load_scenario("paper-planar")
+    n = sc.drones.count
+    t = np.arange(0.0, 3.01, 0.05)
+    p0 = np.stack([np.arange(n) * 1.5, np.zeros(n), np.full(n, 0.37)], axis=1)
+    pos = p0[None] + t[:, None, None] * np.array([1.0, 0.5, 1.5])
+    log = {"t": t, "pos": pos, "quat": np.tile([1.0, 0, 0, 0], (len(t), n, 1)),
+           "scenario_json": np.array(scenario_json(sc)), "dynamics": np.array("full")}
+    np.savez(tmp_path / "log.npz", **log)
+    kw = dict(cameras=("top",), fps=31, speed=1.0, size=(64, 48), progress=False)
+    r1 = R.render_run(tmp_path, tmp_path / "one.gif", workers=1, **kw)
+    r2 = R.render_run(tmp_path, tmp_path / "two.gif", workers=2, **kw)
+    assert r1["frames"] == r2["frames"] == 94 and r2["workers"] == 2
+    np.testing.assert_array_equal(iio.imread(tmp_path / "one.gif"), iio.imread(tmp_path / "two.gif"))

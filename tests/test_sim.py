@@ -127,12 +127,12 @@ def test_moving_obstacle_advanced_in_physics(short_scenario):
 
 
 def test_contacts_are_counted_in_the_loop(tmp_path):
-    """A wall of obstacles right in the flock's path; with obstacle avoidance off the
+    """A wall of overlapping cylinders across the flock's path; with obstacle avoidance off the
     drones fly into it: drone_obstacle events > 0 and negative clearance."""
     sc = mjswarm.scenario_from_dict({
         "name": "crash", "duration": 16.0, "drones": {"count": 2, "spawn_hi": [3.0, 3.0]},
         "lloyd": {"samples": 200, "iterations": 5},
-        "obstacles": [{"shape": "cylinder", "center": [14.0, y, 5.0], "radius": 1.5, "height": 10.0}
+        "obstacles": [{"shape": "cylinder", "center": [14.0, y, 5.0], "radius": 2.2, "height": 10.0}
                       for y in (2.0, 6.0, 10.0, 14.0, 18.0)],
     })
     res = run(sc, "point", disable=("obstacle",), write=False, progress=False)

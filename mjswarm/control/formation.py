@@ -24,8 +24,9 @@ Formation change (``FormationChangeParams.mode``), see docs/paper-choices.md:
 - ``'once'``: that halving applied a single time at the trigger.
 - ``'off'``: no change.
 
-Trigger (all modes): the UAV furthest along x is within ``trigger_distance`` of the
-buildings' near end. Recovery: 'literal'/'once' restore UAV j's target when UAV j passes
+Trigger: the UAV furthest along x is within ``trigger_distance`` of the buildings' near
+end (latched for 'geometry' and 'once': from ``x_max > x_near - trigger_distance`` until
+the far end; 'literal' uses the code's ``|x_max - x_near| < trigger_distance`` every step). Recovery: 'literal'/'once' restore UAV j's target when UAV j passes
 the far end (the code's rule); 'geometry' restores UAV j's target when its cage is
 ``r_s + margin`` past the far end, so a restored UAV never swings into a building corner.
 """
@@ -159,7 +160,8 @@ class FormationTargets:
                     self.current[back, 1] = self.base[back, 1]
                     self.squeezed[back] = False
             else:
-                if near and not self.triggered and x_max < pw.x_far:
+                approaching = pw.x_near - self.change.trigger_distance < x_max < pw.x_far
+                if approaching and not self.triggered:
                     self.triggered = True
                     self.squeezed[:] = True
                     if mode == "once":

@@ -39,7 +39,6 @@ class SwarmGains:
     # mjswarm: the omnidirectional guard (r_s sphere) around obstacles and buildings
     guard: bool = True
     guard_gain: float = 8.0                           # m/s^2 at contact (linear from 0 at r_s cage clearance)
-    # mjswarm: literal-paper switches
     guard_lookahead: float = 0.6                      # mjswarm: s of approach speed added to the guard shell
     guard_damping: float = 4.0                        # mjswarm: guard damping on the approach speed (1/s)
     # mjswarm: clip ||p_i - c_i|| in Eq. 8 to this length (m); 0 = off (the paper)
@@ -54,7 +53,7 @@ class SwarmGains:
     collision_neighbours: str = "detection"           # Alg. 2 over: 'detection' (Eq. 4, ||p_ij||<r_d) | 'safety' (Alg. 2's ||p_ij||<r_s) | 'all' (code)
     # mjswarm: a UAV whose centre is below this altitude (m) ignores Eq. 9-10 (still on or near the ground;
     # the code's analogue: only near the flight altitude)
-    collision_min_altitude: float = 1.0
+    collision_min_altitude: float = 0.6
     fov_rule: str = "bearing"                         # Eq. 12: 'bearing' (atan2, wrapped) | 'paper' (atan, 'or' z-clause) | 'code' (atan)
     alpha_rule: str = "surface"                       # Eq. 18: 'surface' (surface distance, pi/2 inside r_s) | 'literal' (centre, 0 inside r_s)
     obstacle_sum: str = "detected"                    # Eq. 19: 'detected' | 'all' (every obstacle once one is detected: text and code)
