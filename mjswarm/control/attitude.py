@@ -173,6 +173,8 @@ class AttitudeController:
         self.last_R_d = None
         self.last_e_R = None
         self.last_scale = None
+        self._cache_key = None
+        self._cache_F = self._cache_R_d = None
 
     def desired_force(self, u: np.ndarray) -> np.ndarray:
         """F = m (u + g k), limited (tilt, collective)."""
@@ -205,8 +207,14 @@ class AttitudeController:
     def compute(self, u: np.ndarray, yaw: np.ndarray, R: np.ndarray, W: np.ndarray) -> np.ndarray:
         """Rotor thrusts (N, 4) for commanded accelerations u (N, 3) and yaw (N,), given the
         current attitudes R (N, 3, 3) and body angular velocities W (N, 3)."""
-        F = self.desired_force(u)
-        R_d = self.desired_attitude(F, yaw)
+        # F and R_d depend only on the held command (u, yaw), which changes at the swarm
+        # controller's rate, not every physics step: reuse them while it is unchanged.
+        key = (u.tobytes(), np.asarray(yaw).tobytes())
+        if key != self._cache_key:
+            self._cache_F = self.desired_force(u)
+            self._cache_R_d = self.desired_attitude(self._cache_F, yaw)
+            self._cache_key = key
+        F, R_d = self._cache_F, self._cache_R_d
         T = np.einsum("ni,ni->n", F, R[:, :, 2])
         tau, e_R = self.torque(R, W, R_d)
         f, scale = self.mixer.allocate(T, tau, T_min=self.T_min, T_max=self.T_max)
