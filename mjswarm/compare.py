@@ -35,8 +35,8 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .errors import ConfigError, MjSwarmError
-from .model.airframe import GRAVITY, Airframe
+from .errors import ConfigError, MjSwarmError, SimulationError
+from .model.airframe import Airframe
 
 __all__ = [
     "SATURATION_BAND",
@@ -269,6 +269,28 @@ def _summary_scalars(summary: Mapping[str, Any] | None, prefix: str = "") -> dic
     return out
 
 
+def _best_delay(log: Mapping[str, Any], err: np.ndarray, max_delay: float = 0.5) -> tuple[float | None, float | None]:
+    t = np.asarray(log["t"], dtype=float)
+    if len(t) < 3 or not np.isfinite(err).any():
+        return None, None
+    dt = np.diff(t)
+    a = np.diff(np.asarray(log["vel"], float), axis=0) / dt[:, None, None]        # (T-1, N, 3)
+    u = np.asarray(log["u"], float)[:-1]
+    valid = np.isfinite(err)
+    step = float(np.median(dt))
+    best = (None, None)
+    for k in range(0, int(round(max_delay / step)) + 1):
+        if k >= len(a) - 1:
+            break
+        e = np.linalg.norm(u[: len(u) - k] - a[k:], axis=-1)[valid[k:] & valid[: len(u) - k]]
+        if e.size == 0:
+            continue
+        r = float(np.sqrt(np.mean(e * e)))
+        if best[1] is None or r < best[1] - 1e-12:
+            best = (k * step, r)
+    return best
+
+
 def _one_command_per_log_interval(log: Mapping[str, Any], scenario) -> bool:
     t = np.asarray(log["t"], dtype=float)
     lr = _arr(log, "log_rate_hz")
@@ -350,6 +372,9 @@ def _model_metrics(log: Mapping[str, Any], which: str, scenario, airframe: Airfr
     ok = np.isfinite(err)
     m["accel_tracking_rms"] = _rms(err[ok]) if ok.any() else None
     m["accel_tracking_max"] = float(err[ok].max()) if ok.any() else None
+    # effective lag of the realised acceleration behind u: the shift (whole log samples,
+    # up to 0.5 s) minimising the RMS of u(t - delay) - dv/dt(t)
+    m["accel_best_delay_s"], m["accel_tracking_rms_at_best_delay"] = _best_delay(log, err)
     u_mag = np.linalg.norm(u[:-1], axis=-1)[ok] if T > 1 else np.zeros(0)
     m["u_rms"] = _rms(u_mag) if u_mag.size else None
 
@@ -572,6 +597,7 @@ _TABLE_ROWS = [
     ("rotor saturation (time frac.)", "{m}.rotor_saturation_fraction", None),
     ("max tilt (deg)", "{m}.max_tilt_deg", None),
     ("|u - dv/dt| RMS (m/s^2)", "{m}.accel_tracking_rms", None),
+    ("  best delay (s) / RMS there", ("{m}.accel_best_delay_s", "{m}.accel_tracking_rms_at_best_delay"), None),
     ("formation error RMS (m)", "{m}.formation_error_rms", None),
     ("time to clear buildings (s)", "{m}.time_to_clear", None),
 ]
@@ -593,7 +619,10 @@ def format_table(agg: Mapping[str, Mapping[str, Any]], nseeds: int, title: str =
     """A plain-text (or Markdown) table of aggregated metrics: mean [min, max] over seeds, full | point."""
     rows = [("metric", "full", "point")]
     for label, key, _ in _TABLE_ROWS:
-        if isinstance(key, tuple):
+        if isinstance(key, tuple) and "{m}" in key[0]:
+            cells = [" / ".join(_fmt_stat(agg.get(k.format(m=m)), nseeds) for k in key) for m in ("full", "point")]
+            rows.append((label, *cells))
+        elif isinstance(key, tuple):
             a, b = (_fmt_stat(agg.get(k), nseeds) for k in key)
             rows.append((label, f"{a} / {b}", ""))
         elif "{m}" in key:
@@ -616,6 +645,7 @@ _SWEEP_COLS = [
     ("dev RMS", "deviation.rms"), ("dev max", "deviation.max"),
     ("minpair F", "full.min_pair_distance_after_deploy"), ("minpair P", "point.min_pair_distance_after_deploy"),
     ("coll F", "full.collisions.total"), ("coll P", "point.collisions.total"),
+    ("gnd F", "full.collisions.ground"), ("gnd P", "point.collisions.ground"),
     ("viol F", "full.safety_violations"), ("viol P", "point.safety_violations"),
     ("obsclr F", "full.min_obstacle_clearance"), ("obsclr P", "point.min_obstacle_clearance"),
     ("sat F", "full.rotor_saturation_fraction"),
@@ -666,12 +696,23 @@ def _case(base, overrides: list[str], seeds: Sequence[int], case_dir: Path, *, f
         seed_dir = case_dir / f"seed{seed}"
         dirs = {m: seed_dir / m for m in _MODELS}
         t0 = time.time()
+        errors = {}
         for m in _MODELS:
-            _run_one(sc_s, m, dirs[m], progress, reuse, cache)
+            try:
+                _run_one(sc_s, m, dirs[m], progress, reuse, cache)
+            except SimulationError as exc:
+                # MuJoCo gave up (e.g. a rigid body that lost its attitude): the run wrote the
+                # log up to the failure; compare the common part and say so
+                errors[m] = str(exc)
+                log(f"  {' '.join(overrides) or 'base'} seed {seed}: {m} run failed: {exc}")
+                if not (dirs[m] / "log.npz").exists():
+                    raise
         logs = {m: _load_log(dirs[m]) for m in _MODELS}
         res = compare_logs(logs["full"], logs["point"], sc_s, sc_s.drones.airframe,
                            full_summary=_load_summary(dirs["full"]), point_summary=_load_summary(dirs["point"]))
         res["run_dirs"] = {m: str(dirs[m]) for m in _MODELS}
+        if errors:
+            res["errors"] = errors
         per_seed[str(seed)] = res
         (seed_dir / "comparison.json").write_text(json.dumps(res, indent=1))
         if figures:

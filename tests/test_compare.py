@@ -392,3 +392,50 @@ def test_tracking_not_evaluated_when_the_controller_outpaces_the_log():
     r = C.compare_logs(a, a, _sc(control_rate_hz=50.0), AF)
     assert r["point"]["accel_tracking_rms"] is None and "not evaluated" in r["point"]["accel_tracking_note"]
     assert C.compare_logs(a, a, _sc(control_rate_hz=5.0), AF)["point"]["accel_tracking_rms"] < 1e-9
+
+
+def test_effective_delay_of_the_realised_acceleration():
+    exact = _point_log(_wave)
+    r = C.compare_logs(exact, exact, _sc(), AF)["point"]
+    assert r["accel_best_delay_s"] == 0.0 and r["accel_tracking_rms_at_best_delay"] < 1e-9
+    slow = _point_log(_wave, lag=0.3)                 # a first-order lag of 0.3 s: ~0.3 s behind
+    d = C.compare_logs(slow, exact, _sc(), AF)["full"]["accel_best_delay_s"]
+    assert 0.15 <= d <= 0.45
+
+
+def test_a_failed_full_run_is_compared_up_to_the_failure(tmp_path, monkeypatch):
+    """sim.run raising SimulationError after writing its partial log (as mjswarm.sim does):
+    compare() compares the common part, records the error and goes on."""
+    pytest.importorskip("mjswarm.sim")
+    import mjswarm.sim as sim
+    from mjswarm.errors import SimulationError
+
+    full, point = _point_log(_wave, lag=0.1), _point_log(_wave)
+    calls = []
+
+    def fake_run(scenario, dynamics="full", out_dir=None, progress=True, **kw):
+        from pathlib import Path
+
+        calls.append(dynamics)
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        lg = full if dynamics == "full" else point
+        T = 120 if dynamics == "full" else len(lg["t"])
+        np.savez(out / "log.npz", **{k: (v[:T] if k in ("t", "pos", "vel", "quat", "u", "u_collision",
+                                                          "u_obstacle", "thrust", "targets", "obstacle_pos")
+                                         else v) for k, v in lg.items()})
+        (out / "summary.json").write_text(json.dumps({"dynamics": dynamics}))
+        if dynamics == "full":
+            raise SimulationError("MuJoCo warning at t = 6.0 s (dynamics 'full'): BADQACC")
+
+    monkeypatch.setattr(sim, "run", fake_run)
+    res = C.compare(_sc(duration=10.0), [3], tmp_path, progress=False, quiet=True)
+    r = res["per_seed"]["3"]
+    assert "BADQACC" in r["errors"]["full"] and "point" not in r["errors"]
+    assert r["samples"] == 120
+    dev = np.linalg.norm(full["pos"][:120] - point["pos"][:120], axis=-1)
+    assert r["deviation"]["max"] == pytest.approx(dev.max())
+    assert calls == ["full", "point"]
+    # the failed run is not marked reusable: a second compare simulates it again, the point run not
+    C.compare(_sc(duration=10.0), [3], tmp_path, progress=False, quiet=True)
+    assert calls == ["full", "point", "full"]
