@@ -36,6 +36,7 @@ from typing import Any, Iterable, Mapping, Sequence
 import numpy as np
 
 from .errors import ConfigError, MjSwarmError, SimulationError
+from .geometry import box_distance, obstacle_distance
 from .model.airframe import Airframe
 
 __all__ = [
@@ -154,17 +155,9 @@ def obstacle_clearance_series(pos: np.ndarray, obstacle_pos: np.ndarray | None, 
 
         # not logged: rebuild the centres from the specs (piecewise-constant velocity)
         obstacle_pos = np.stack([obstacle_positions(tuple(obstacles), tk) for tk in np.asarray(t, float)])
-    c = np.asarray(obstacle_pos, dtype=float)[:T, None, :, :]           # (T,1,K,3)
-    d = pos[:, :, None, :] - c                                          # (T,N,K,3)
-    R = np.array([o.radius for o in obstacles], dtype=float)
-    H = np.array([o.height for o in obstacles], dtype=float)
-    is_cyl = np.array([o.shape == "cylinder" for o in obstacles])
-    sph = np.linalg.norm(d, axis=-1) - R
-    dr = np.linalg.norm(d[..., :2], axis=-1) - R
-    dz = np.abs(d[..., 2]) - H / 2
-    cyl = np.where((dr <= 0) & (dz <= 0), np.maximum(dr, dz),
-                   np.hypot(np.maximum(dr, 0.0), np.maximum(dz, 0.0)))
-    return np.where(is_cyl, cyl, sph) - cage_radius
+    return obstacle_distance(pos, np.asarray(obstacle_pos, dtype=float)[:T],
+                             [o.shape == "cylinder" for o in obstacles], [o.radius for o in obstacles],
+                             [o.height for o in obstacles]) - cage_radius
 
 
 def building_clearance_series(pos: np.ndarray, buildings: Sequence, cage_radius: float) -> np.ndarray:
@@ -173,12 +166,7 @@ def building_clearance_series(pos: np.ndarray, buildings: Sequence, cage_radius:
     T, N = pos.shape[:2]
     if len(buildings) == 0:
         return np.full((T, N, 0), np.inf)
-    lo = np.array([b.lo for b in buildings], dtype=float)
-    hi = np.array([b.hi for b in buildings], dtype=float)
-    q = np.abs(pos[:, :, None, :] - (lo + hi) / 2) - (hi - lo) / 2     # (T,N,B,3)
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-    inside = np.minimum(q.max(axis=-1), 0.0)
-    return outside + inside - cage_radius
+    return box_distance(pos, [b.lo for b in buildings], [b.hi for b in buildings]) - cage_radius
 
 
 def avoidance_mask(log: Mapping[str, Any], eps: float = AVOID_EPS) -> dict[str, np.ndarray]:

@@ -41,6 +41,8 @@ import numpy as np
 from scipy.spatial import cKDTree
 from scipy.spatial.distance import pdist
 
+from .geometry import box_distance, cylinder_distance, obstacle_distance, sphere_distance  # noqa: F401 (re-exported)
+
 # Same numbering as mjswarm.model.world (kept here so this module imports without MuJoCo).
 GEOM_GROUND, GEOM_BUILDING, GEOM_OBSTACLE, GEOM_DRONE, GEOM_OTHER = 0, 1, 2, 3, 4
 
@@ -200,50 +202,6 @@ class ContactTracker:
         a = keys // (self._m * _NK)
         return {"event_t": t, "event_kind": kind.astype(np.int64), "event_a": a.astype(np.int64),
                 "event_b": b.astype(np.int64)}
-
-
-# ---------------------------------------------------------------------------------------
-# Distance functions (vectorised): points (N, 3) to shapes, signed (negative inside)
-# ---------------------------------------------------------------------------------------
-
-def sphere_distance(p: np.ndarray, center: np.ndarray, radius: np.ndarray) -> np.ndarray:
-    """(N, K) signed distance from points p (N, 3) to the surfaces of K spheres."""
-    return np.linalg.norm(p[:, None, :] - center[None, :, :], axis=-1) - radius[None, :]
-
-
-def cylinder_distance(p: np.ndarray, center: np.ndarray, radius: np.ndarray, height: np.ndarray) -> np.ndarray:
-    """(N, K) signed distance from points to K vertical (z-axis) cylinders of ``height``
-    centred at ``center``."""
-    d = p[:, None, :] - center[None, :, :]
-    dr = np.hypot(d[..., 0], d[..., 1]) - radius[None, :]
-    dz = np.abs(d[..., 2]) - height[None, :] / 2
-    outside = np.hypot(np.maximum(dr, 0.0), np.maximum(dz, 0.0))
-    inside = np.minimum(np.maximum(dr, dz), 0.0)
-    return outside + inside
-
-
-def box_distance(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """(N, B) signed distance from points to B axis-aligned boxes [lo, hi]."""
-    c = (lo + hi) / 2
-    h = (hi - lo) / 2
-    q = np.abs(p[:, None, :] - c[None]) - h[None]
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
-    inside = np.minimum(q.max(axis=-1), 0.0)
-    return outside + inside
-
-
-def obstacle_distance(p: np.ndarray, obs_pos: np.ndarray, shapes: np.ndarray, radius: np.ndarray,
-                      height: np.ndarray) -> np.ndarray:
-    """(N, K) signed distance from points to obstacles (spheres or vertical cylinders)."""
-    if obs_pos.shape[0] == 0:
-        return np.zeros((p.shape[0], 0))
-    cyl = shapes == 1
-    out = np.empty((p.shape[0], obs_pos.shape[0]))
-    if (~cyl).any():
-        out[:, ~cyl] = sphere_distance(p, obs_pos[~cyl], radius[~cyl])
-    if cyl.any():
-        out[:, cyl] = cylinder_distance(p, obs_pos[cyl], radius[cyl], height[cyl])
-    return out
 
 
 def min_pair_distance(p: np.ndarray) -> float:

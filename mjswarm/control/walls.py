@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import box_distance  # noqa: F401 (signed distance, re-exported for the laws)
+
 from ..model.specs import BuildingSpec
 
 
@@ -52,6 +54,3 @@ def box_surface(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarr
     return qq, n, d
 
 
-def box_distance(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """(N, B) signed distance from points to boxes (negative inside)."""
-    return box_surface(p, lo, hi)[2]
