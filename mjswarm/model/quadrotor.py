@@ -35,6 +35,7 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore")
     from dm_control import mjcf
 
+from ..palette import drone_color
 from .airframe import Airframe
 
 #: rotor azimuths from body +x, degrees (X configuration)
@@ -50,14 +51,8 @@ ROTOR_HEIGHT = 0.03
 #: as contype only, so they collide with drones but not with each other.
 DRONE_CONTYPE, DRONE_CONAFFINITY = 1, 1
 
-_PALETTE = np.array([
-    [0.90, 0.30, 0.20], [0.20, 0.55, 0.90], [0.25, 0.75, 0.35], [0.95, 0.70, 0.15],
-    [0.60, 0.35, 0.85], [0.10, 0.75, 0.80], [0.90, 0.45, 0.70], [0.55, 0.55, 0.55],
-])
-
-
 def drone_rgba(index: int) -> list[float]:
-    return [*map(float, _PALETTE[index % len(_PALETTE)]), 1.0]
+    return [*drone_color(index), 1.0]
 
 
 def rotor_positions(airframe: Airframe) -> np.ndarray:
