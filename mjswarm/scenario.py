@@ -44,6 +44,12 @@ class DroneParams:
         require_length("drones.spawn_lo", self.spawn_lo, 2)
         require_length("drones.spawn_hi", self.spawn_hi, 2)
         require_positive("drones.min_separation", self.min_separation)
+        cage = 2 * self.airframe.collision_radius
+        if self.min_separation < cage:
+            raise ConfigError(
+                f"drones.min_separation={self.min_separation} m is less than a cage diameter "
+                f"(2 x airframe.collision_radius = {cage:g} m): the drones would start overlapping; "
+                f"use at least {cage:g} m")
 
 
 @dataclass(frozen=True)

@@ -163,6 +163,7 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
 
     world = build_scenario_world(sc, dynamics=dynamics, thrust_path=thrust_path)
     dyn = make_dynamics(world)
+    world.check_overlaps(dyn.data)  # a start inside another body is a scenario error, not a collision
     data = dyn.data
     n = world.n_drones
     K = len(sc.obstacles)

@@ -146,6 +146,29 @@ class World:
         g2 = data.contact.geom2[:n]
         return self.geom_kind[g1], self.geom_index[g1], self.geom_kind[g2], self.geom_index[g2]
 
+    def check_overlaps(self, data: mujoco.MjData) -> None:
+        """Raise ConfigError if, in ``data`` (after mj_forward), a drone's cage overlaps
+        another drone, a building or an obstacle (contact ``dist < 0``): a run that starts
+        inside something would count collisions at t = 0 and MuJoCo would push the
+        bodies apart violently. The ground is not checked (drones start resting on it)."""
+        n = data.ncon
+        if n == 0:
+            return
+        k1, i1, k2, i2 = self.classify_contacts(data)
+        dist = data.contact.dist[:n]
+        bad = (dist < -1e-6) & ((k1 == GEOM_DRONE) | (k2 == GEOM_DRONE)) & (k1 != GEOM_GROUND) & (k2 != GEOM_GROUND)
+        if not bad.any():
+            return
+        names = {GEOM_DRONE: "drone", GEOM_BUILDING: "building", GEOM_OBSTACLE: "obstacle", GEOM_OTHER: "geom"}
+        pairs = sorted({(names[int(a)], int(b), names[int(c)], int(d), float(-e))
+                        for a, b, c, d, e in zip(k1[bad], i1[bad], k2[bad], i2[bad], dist[bad])})
+        text = "; ".join(f"{a} {b} and {c} {d} (by {e:.3f} m)" for a, b, c, d, e in pairs[:5])
+        more = f" and {len(pairs) - 5} more" if len(pairs) > 5 else ""
+        raise ConfigError(
+            f"bodies overlap at the start: {text}{more}. Drone cages have radius "
+            f"{self.airframe.collision_radius} m: start drones at least {2 * self.airframe.collision_radius:g} m "
+            "apart (drones.min_separation, drones.spawn_lo/spawn_hi) and clear of buildings and obstacles")
+
     def __post_init__(self) -> None:
         k = len(self.obstacles)
         self._obs_center = np.array([o.center for o in self.obstacles], float).reshape(k, 3)
