@@ -522,10 +522,14 @@ def _run_key(scenario, dynamics: str) -> str:
 
 
 def _point_key(scenario) -> str:
-    af = scenario.drones.airframe
-    kept = {f.name: getattr(af, f.name) for f in dataclasses.fields(af) if f.name not in POINT_IGNORES}
-    sc = dataclasses.replace(scenario, drones=dataclasses.replace(scenario.drones, airframe=None))
-    return f"point\n{sc!r}\n{kept!r}"
+    """The scenario without what the point mass never reads (POINT_IGNORES, the attitude loop)."""
+    from .scenario import scenario_to_dict
+
+    d = scenario_to_dict(scenario)
+    d.pop("attitude", None)
+    for name in POINT_IGNORES:
+        d["drones"]["airframe"].pop(name, None)
+    return f"point\n{json.dumps(d, sort_keys=True)}"
 
 
 def _run_one(scenario, dynamics: str, run_dir: Path, progress: bool, reuse: bool,

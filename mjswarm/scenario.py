@@ -20,7 +20,7 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as _tomllib  # type: ignore[no-redef]
 
-from .control.params import BarrierParams, FormationChangeParams, LloydParams, SwarmGains
+from .control.params import AttitudeGains, BarrierParams, FormationChangeParams, LloydParams, SwarmGains
 from .errors import ConfigError, require_choice, require_length, require_positive
 from .model.airframe import Airframe
 from .model.specs import BuildingSpec, ObstacleSpec
@@ -62,6 +62,7 @@ class Scenario:
     lloyd: LloydParams = field(default_factory=LloydParams)
     gains: SwarmGains = field(default_factory=SwarmGains)
     formation_change: FormationChangeParams = field(default_factory=FormationChangeParams)
+    attitude: AttitudeGains = field(default_factory=AttitudeGains)   # full model's attitude loop
     buildings: tuple[BuildingSpec, ...] = ()
     obstacles: tuple[ObstacleSpec, ...] = ()
     duration: float = 142.5              # s (paper text: 145)

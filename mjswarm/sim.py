@@ -162,7 +162,7 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
         out = None
 
     world = build_scenario_world(sc, dynamics=dynamics, thrust_path=thrust_path)
-    dyn = make_dynamics(world)
+    dyn = make_dynamics(world, attitude_gains=sc.attitude)
     world.check_overlaps(dyn.data)  # a start inside another body is a scenario error, not a collision
     data = dyn.data
     n = world.n_drones

@@ -41,7 +41,7 @@ def physics_only(scenario, dynamics: str, steps: int) -> float:
     from mjswarm.dynamics import make_dynamics
 
     world = build_scenario_world(scenario, dynamics=dynamics)
-    dyn = make_dynamics(world)
+    dyn = make_dynamics(world, attitude_gains=scenario.attitude)
     dyn.set_command(np.zeros((world.n_drones, 3)))
     dyn.step(1)  # applies the constant controls once (and warms up)
     model, data = dyn.model, dyn.data

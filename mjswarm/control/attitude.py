@@ -21,55 +21,13 @@ Chain, for all N drones at once (arrays shaped (N, ...)):
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConfigError, require_length, require_positive
+from ..errors import ConfigError
 from ..model.airframe import GRAVITY, Airframe
 from .mixer import Mixer
-
-
-def _t3(v):
-    return tuple(float(x) for x in v) if isinstance(v, (list, tuple, np.ndarray)) else v
-
-
-@dataclass(frozen=True)
-class AttitudeGains:
-    """Gains and limits of the attitude loop (frozen; defaults tuned for the default Airframe).
-
-    Attributes:
-      k_R: attitude gains (roll, pitch, yaw), rad/s^2 per rad of e_R (multiplied by J).
-      k_W: angular-rate gains (roll, pitch, yaw), rad/s^2 per rad/s of e_W.
-      tilt_max_deg: largest angle between the desired thrust and the vertical.
-      max_collective: commanded collective thrust cap as a fraction of 4 f_max; the
-        rest is headroom for roll/pitch torque.
-      min_collective: collective floor as a fraction of 4 f_max, so attitude control
-        keeps authority when u asks for free fall.
-    """
-
-    k_R: tuple[float, float, float] = (300.0, 300.0, 60.0)
-    k_W: tuple[float, float, float] = (34.0, 34.0, 14.0)
-    tilt_max_deg: float = 35.0
-    max_collective: float = 0.85
-    min_collective: float = 0.08
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "k_R", _t3(self.k_R))
-        object.__setattr__(self, "k_W", _t3(self.k_W))
-        require_length("attitude.k_R", self.k_R, 3)
-        require_length("attitude.k_W", self.k_W, 3)
-        require_positive("attitude.k_R", self.k_R)
-        require_positive("attitude.k_W", self.k_W)
-        require_positive("attitude.tilt_max_deg", self.tilt_max_deg)
-        if not self.tilt_max_deg < 80.0:
-            raise ConfigError(f"attitude.tilt_max_deg must be < 80, got {self.tilt_max_deg!r}")
-        require_positive("attitude.max_collective", self.max_collective)
-        require_positive("attitude.min_collective", self.min_collective, allow_zero=True)
-        if not (self.min_collective < self.max_collective <= 1.0):
-            raise ConfigError(
-                f"attitude: need 0 <= min_collective < max_collective <= 1, got "
-                f"min_collective={self.min_collective!r}, max_collective={self.max_collective!r}")
+from .params import AttitudeGains  # noqa: F401 (defined with the other parameter dataclasses)
 
 
 # ---------------------------------------------------------------------- SO(3) helpers
