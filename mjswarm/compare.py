@@ -38,6 +38,7 @@ import numpy as np
 from .errors import ConfigError, MjSwarmError, SimulationError
 from .geometry import box_distance, obstacle_distance
 from .model.airframe import Airframe
+from .sim import load_run
 
 __all__ = [
     "SATURATION_BAND",
@@ -499,19 +500,6 @@ def parse_sweep(items: Iterable[str] | Mapping[str, Sequence] | None) -> list[tu
     return out
 
 
-def _load_log(run_dir: Path) -> dict[str, Any]:
-    path = run_dir / "log.npz"
-    if not path.exists():
-        raise MjSwarmError(f"{path} is missing: the run did not write its log")
-    with np.load(path, allow_pickle=False) as z:
-        return {k: z[k] for k in z.files}
-
-
-def _load_summary(run_dir: Path) -> dict[str, Any] | None:
-    path = run_dir / "summary.json"
-    return json.loads(path.read_text()) if path.exists() else None
-
-
 #: airframe fields the point mass of Eq. 2-3 never reads (no attitude loop, no rotors):
 #: point runs that differ only in these are the same run, simulated once per comparison.
 POINT_IGNORES = ("motor_tau", "max_rotor_thrust", "yaw_moment_coef", "inertia")
@@ -699,16 +687,16 @@ def _case(base, overrides: list[str], seeds: Sequence[int], case_dir: Path, *, f
                 log(f"  {' '.join(overrides) or 'base'} seed {seed}: {m} run failed: {exc}")
                 if not (dirs[m] / "log.npz").exists():
                     raise
-        logs = {m: _load_log(dirs[m]) for m in _MODELS}
-        res = compare_logs(logs["full"], logs["point"], sc_s, sc_s.drones.airframe,
-                           full_summary=_load_summary(dirs["full"]), point_summary=_load_summary(dirs["point"]))
+        runs = {m: load_run(dirs[m]) for m in _MODELS}
+        res = compare_logs(runs["full"].log, runs["point"].log, sc_s, sc_s.drones.airframe,
+                           full_summary=runs["full"].summary or None, point_summary=runs["point"].summary or None)
         res["run_dirs"] = {m: str(dirs[m]) for m in _MODELS}
         if errors:
             res["errors"] = errors
         per_seed[str(seed)] = res
         (seed_dir / "comparison.json").write_text(json.dumps(res, indent=1))
         if figures:
-            draw_figures(logs["full"], logs["point"], sc_s, seed_dir / "figures")
+            draw_figures(runs["full"].log, runs["point"].log, sc_s, seed_dir / "figures")
         if video:
             from .render import render_runs
 

@@ -653,18 +653,11 @@ def _nlerp(q0: np.ndarray, q1: np.ndarray, w: float) -> np.ndarray:
 
 
 def load_log(run_dir) -> dict:
-    """``log.npz`` of a run directory (or the file itself) as a dict of arrays."""
-    p = Path(run_dir)
-    f = p / "log.npz" if p.is_dir() else p
-    if not f.exists():
-        raise ConfigError(f"{f} does not exist: give a run directory written by `mjswarm run` "
-                          "(it holds log.npz and summary.json)")
-    with np.load(f, allow_pickle=False) as z:
-        log = {k: z[k] for k in z.files}
-    for k in ("t", "pos"):
-        if k not in log:
-            raise ConfigError(f"{f} has no {k!r} array; it is not an mjswarm log")
-    return log
+    """``log.npz`` of a run directory (or the file itself) as a dict of arrays
+    (:func:`mjswarm.sim.load_run`)."""
+    from .sim import load_run
+
+    return load_run(run_dir).log
 
 
 class LogPlayback:

@@ -88,15 +88,20 @@ def write_outputs(out_dir: Path, summary: dict, log: dict, *, compress: bool = F
 
 
 def load_run(out_dir) -> RunResult:
-    """Read a run directory (finished, interrupted or killed) back into a :class:`RunResult`."""
-    out_dir = Path(out_dir)
+    """Read a run directory (finished, interrupted or killed), or its ``log.npz`` itself,
+    back into a :class:`RunResult` (``summary`` is {} when summary.json is missing)."""
+    p = Path(out_dir)
+    out_dir, logf = (p.parent, p) if p.suffix == ".npz" else (p, p / "log.npz")
     summ = out_dir / "summary.json"
-    logf = out_dir / "log.npz"
     if not logf.is_file():
-        raise ConfigError(f"{out_dir} has no log.npz: is it a run directory (mjswarm run ... --out DIR)?")
+        raise ConfigError(f"{out_dir} has no log.npz: give a run directory written by `mjswarm run ... --out DIR` "
+                          "(it holds log.npz and summary.json)")
     summary = json.loads(summ.read_text()) if summ.is_file() else {}
     with np.load(logf, allow_pickle=False) as z:
         log = {k: z[k] for k in z.files}
+    for k in ("t", "pos"):
+        if k not in log:
+            raise ConfigError(f"{logf} has no {k!r} array; it is not an mjswarm log")
     return RunResult(summary=summary, log=log, out_dir=out_dir)
 
 
