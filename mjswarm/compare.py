@@ -561,25 +561,25 @@ def _resolve_scenario(scenario):
 
 
 _TABLE_ROWS = [
-    ("deviation |p_full - p_point| RMS (m)", "deviation.rms", None),
-    ("deviation max (m)", "deviation.max", None),
-    ("deviation RMS calm / avoiding (m)", ("deviation.rms_calm", "deviation.rms_avoiding"), None),
-    ("min pair distance, log (m)", "{m}.min_pair_distance", None),
-    ("min pair distance, every step (m)", "{m}.summary.min_pair_distance_m", None),
-    ("min pair distance t>=20 s (m)", "{m}.min_pair_distance_after_deploy", None),
-    ("safety violations (<r_s episodes)", "{m}.safety_violations", None),
-    ("  summary: pair-samples < r_s", "{m}.summary.safety_violations", None),
-    ("min obstacle clearance, log (m)", "{m}.min_obstacle_clearance", None),
-    ("min obstacle clearance, every step (m)", "{m}.summary.min_obstacle_clearance_m", None),
-    ("min building clearance (m)", "{m}.min_building_clearance", None),
-    ("collisions (contacts, no ground)", "{m}.collisions.total", None),
-    ("control effort int|u|^2 dt", "{m}.control_effort", None),
-    ("rotor saturation (time frac.)", "{m}.rotor_saturation_fraction", None),
-    ("max tilt (deg)", "{m}.max_tilt_deg", None),
-    ("|u - dv/dt| RMS (m/s^2)", "{m}.accel_tracking_rms", None),
-    ("  best delay (s) / RMS there", ("{m}.accel_best_delay_s", "{m}.accel_tracking_rms_at_best_delay"), None),
-    ("formation error RMS (m)", "{m}.formation_error_rms", None),
-    ("time to clear buildings (s)", "{m}.time_to_clear", None),
+    ("deviation |p_full - p_point| RMS (m)", "deviation.rms"),
+    ("deviation max (m)", "deviation.max"),
+    ("deviation RMS calm / avoiding (m)", ("deviation.rms_calm", "deviation.rms_avoiding")),
+    ("min pair distance, log (m)", "{m}.min_pair_distance"),
+    ("min pair distance, every step (m)", "{m}.summary.min_pair_distance_m"),
+    ("min pair distance t>=20 s (m)", "{m}.min_pair_distance_after_deploy"),
+    ("safety violations (<r_s episodes)", "{m}.safety_violations"),
+    ("  summary: pair-samples < r_s", "{m}.summary.safety_violations"),
+    ("min obstacle clearance, log (m)", "{m}.min_obstacle_clearance"),
+    ("min obstacle clearance, every step (m)", "{m}.summary.min_obstacle_clearance_m"),
+    ("min building clearance (m)", "{m}.min_building_clearance"),
+    ("collisions (contacts, no ground)", "{m}.collisions.total"),
+    ("control effort int|u|^2 dt", "{m}.control_effort"),
+    ("rotor saturation (time frac.)", "{m}.rotor_saturation_fraction"),
+    ("max tilt (deg)", "{m}.max_tilt_deg"),
+    ("|u - dv/dt| RMS (m/s^2)", "{m}.accel_tracking_rms"),
+    ("  best delay (s) / RMS there", ("{m}.accel_best_delay_s", "{m}.accel_tracking_rms_at_best_delay")),
+    ("formation error RMS (m)", "{m}.formation_error_rms"),
+    ("time to clear buildings (s)", "{m}.time_to_clear"),
 ]
 
 
@@ -598,7 +598,7 @@ def format_table(agg: Mapping[str, Mapping[str, Any]], nseeds: int, title: str =
                  markdown: bool = False) -> str:
     """A plain-text (or Markdown) table of aggregated metrics: mean [min, max] over seeds, full | point."""
     rows = [("metric", "full", "point")]
-    for label, key, _ in _TABLE_ROWS:
+    for label, key in _TABLE_ROWS:
         if isinstance(key, tuple) and "{m}" in key[0]:
             cells = [" / ".join(_fmt_stat(agg.get(k.format(m=m)), nseeds) for k in key) for m in ("full", "point")]
             rows.append((label, *cells))

@@ -187,11 +187,9 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
         "targets": np.zeros((T, n, 3), f64), "obstacle_pos": np.zeros((T, K, 3), f64),
         "barrier_origin": np.zeros((T, 3), f64),
     }
-    b_origin = np.asarray(sc.barrier.origin, f64)
-    b_vel = np.asarray(sc.barrier.velocity, f64)
     static = {
-        "cvt_points": np.asarray(getattr(ctrl, "cvt_points", np.zeros((n, 3))), f64),
-        "assignment": np.asarray(getattr(ctrl, "assignment", np.arange(n)), np.int64),
+        "cvt_points": np.asarray(ctrl.cvt_points, f64),
+        "assignment": np.asarray(ctrl.assignment, np.int64),
         "scenario_json": np.array(scenario_json(sc)),
         "dynamics": np.array(dynamics),
         "seed": np.array(int(sc.seed), np.int64),
@@ -201,7 +199,6 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
     }
     state = {"rows": 0, "step": 0, "interrupted": False, "error": None}
     setup_s = time.perf_counter() - wall0     # world build + Lloyd (Alg. 1) + assignment
-    barrier_origin = getattr(getattr(ctrl, "formation", None), "origin", None)
 
     def snapshot() -> tuple[dict, dict]:
         r = state["rows"]
@@ -259,14 +256,12 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
         L["u_formation"][r] = c.formation
         L["u_collision"][r] = c.collision
         L["u_obstacle"][r] = c.obstacle
-        g = getattr(c, "guard", None)
-        if g is not None:
-            L["u_guard"][r] = g      # the guard part of u_obstacle (mjswarm addition)
+        L["u_guard"][r] = c.guard    # the guard part of u_obstacle (mjswarm addition)
         L["thrust"][r] = dyn.rotor_thrusts
         L["targets"][r] = c.targets
         if K:
             L["obstacle_pos"][r] = world.obstacle_positions(t)
-        L["barrier_origin"][r] = barrier_origin(t) if barrier_origin is not None else b_origin + t * b_vel
+        L["barrier_origin"][r] = ctrl.formation.origin(t)
         state["rows"] = r + 1
 
     try:
