@@ -15,9 +15,15 @@ def _rel(p: np.ndarray, center: np.ndarray) -> np.ndarray:
     return np.asarray(p, float)[..., :, None, :] - np.asarray(center, float)[..., None, :, :]
 
 
+def _norm(x: np.ndarray) -> np.ndarray:
+    """Euclidean norm over the last axis (einsum: faster than np.linalg.norm on small arrays,
+    which matters in the per-physics-step metrics)."""
+    return np.sqrt(np.einsum("...k,...k->...", x, x))
+
+
 def sphere_distance(p: np.ndarray, center: np.ndarray, radius: np.ndarray) -> np.ndarray:
     """Signed distance to the surfaces of K spheres."""
-    return np.linalg.norm(_rel(p, center), axis=-1) - np.asarray(radius, float)
+    return _norm(_rel(p, center)) - np.asarray(radius, float)
 
 
 def cylinder_distance(p: np.ndarray, center: np.ndarray, radius: np.ndarray, height: np.ndarray) -> np.ndarray:
@@ -34,7 +40,7 @@ def box_distance(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Signed distance to B axis-aligned boxes [lo, hi] ((B, 3) each)."""
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     q = np.abs(_rel(p, (lo + hi) / 2)) - (hi - lo) / 2
-    outside = np.linalg.norm(np.maximum(q, 0.0), axis=-1)
+    outside = _norm(np.maximum(q, 0.0))
     inside = np.minimum(q.max(axis=-1), 0.0)
     return outside + inside
 

@@ -237,8 +237,6 @@ class KinematicMetrics:
         b = scenario.buildings
         self._lo = np.array([x.lo for x in b], float).reshape(len(b), 3)
         self._hi = np.array([x.hi for x in b], float).reshape(len(b), 3)
-        self._bc = (self._lo + self._hi) / 2
-        self._bh = (self._hi - self._lo) / 2
         self._all_spheres = bool(self._shape.size) and not self._shape.any()
         self._iu = np.triu_indices(self.n, 1) if 1 < self.n <= 64 else None
         if b:
@@ -272,17 +270,13 @@ class KinematicMetrics:
             self.min_pair_after_deploy = dmin
         if self._radius.size:
             if self._all_spheres:
-                d = p[:, None, :] - obs_pos[None, :, :]
-                c = float((np.sqrt(np.einsum("ijk,ijk->ij", d, d)) - self._radius).min()) - self.r_cage
+                c = float(sphere_distance(p, obs_pos, self._radius).min()) - self.r_cage
             else:
                 c = float(obstacle_distance(p, obs_pos, self._shape, self._radius, self._height).min()) - self.r_cage
             if c < self.min_obstacle:
                 self.min_obstacle = c
-        if self._bc.shape[0]:
-            q = np.abs(p[:, None, :] - self._bc) - self._bh
-            qo = np.maximum(q, 0.0)
-            dist = np.sqrt(np.einsum("ijk,ijk->ij", qo, qo)) + np.minimum(q.max(axis=-1), 0.0)
-            c = float(dist.min()) - self.r_cage
+        if self._lo.shape[0]:
+            c = float(box_distance(p, self._lo, self._hi).min()) - self.r_cage
             if c < self.min_building:
                 self.min_building = c
 
