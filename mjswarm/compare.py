@@ -38,6 +38,7 @@ import numpy as np
 from .errors import ConfigError, MjSwarmError, SimulationError
 from .geometry import box_distance, obstacle_distance
 from .model.airframe import Airframe
+from .scenario import load_scenario
 from .sim import load_run
 
 __all__ = [
@@ -552,14 +553,6 @@ def _run_one(scenario, dynamics: str, run_dir: Path, progress: bool, reuse: bool
         cache.setdefault(pkey, run_dir)
 
 
-def _resolve_scenario(scenario):
-    if isinstance(scenario, (str, Path)):
-        from .scenario import load_scenario
-
-        return load_scenario(str(scenario))
-    return scenario
-
-
 _TABLE_ROWS = [
     ("deviation |p_full - p_point| RMS (m)", "deviation.rms"),
     ("deviation max (m)", "deviation.max"),
@@ -727,7 +720,7 @@ def compare(scenario, seeds: Sequence[int] = (0,), out_dir: str | Path | None = 
     Runs already present with the same scenario are reused unless ``reuse=False``.
     Returns the comparison.json content and prints the table(s) unless ``quiet``.
     """
-    base = _resolve_scenario(scenario)
+    base = load_scenario(scenario)
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ConfigError("compare needs at least one seed (--seeds 0 1 2 ...)")
@@ -874,7 +867,7 @@ def draw_figures(full_log: Mapping[str, Any], point_log: Mapping[str, Any], scen
 # --------------------------------------------------------------------------- CLI
 def cli_compare(args) -> int:
     """``mjswarm compare SCENARIO [--seeds ...] [--out DIR] [--sweep KEY=V1,V2,...]``."""
-    from .scenario import apply_overrides, load_scenario
+    from .scenario import apply_overrides
 
     sc = load_scenario(args.scenario)
     overrides = list(getattr(args, "overrides", []) or [])

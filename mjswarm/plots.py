@@ -19,7 +19,6 @@ work headless and in threads.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Sequence
 
@@ -43,13 +42,11 @@ def _figure(w: float, h: float):
 
 
 def _scenario(log: dict):
-    if "scenario_json" not in log:
-        return None
-    from .scenario import scenario_from_dict
+    from .scenario import scenario_from_log
 
     try:
-        return scenario_from_dict(json.loads(str(log["scenario_json"])), "log.npz")
-    except Exception:  # noqa: BLE001 - plots still work without it
+        return scenario_from_log(log)
+    except ConfigError:  # plots still work without it
         return None
 
 

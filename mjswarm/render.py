@@ -32,7 +32,6 @@ from the log. Numbers: docs/rendering.md.
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 import subprocess
@@ -40,7 +39,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -682,11 +681,11 @@ class LogPlayback:
         self.n = self.pos.shape[1]
         self.scenario = None
         if "scenario_json" in log:
-            try:
-                from .scenario import scenario_from_dict
+            from .scenario import scenario_from_log
 
-                self.scenario = scenario_from_dict(json.loads(str(log["scenario_json"])), "log.npz")
-            except Exception as exc:  # noqa: BLE001 - a log from another version still renders
+            try:
+                self.scenario = scenario_from_log(log)
+            except ConfigError as exc:  # a log from another version still renders with world=
                 if world is None:
                     raise ConfigError(f"cannot rebuild the scenario from log.npz's scenario_json: {exc}") from exc
         self.dynamics = str(log.get("dynamics", "full"))

@@ -251,6 +251,20 @@ def scenario_from_dict(d: dict, source: str = "") -> "Scenario":
     return _build(Scenario, d, "", source)
 
 
+def scenario_from_log(log) -> "Scenario":
+    """The Scenario a run was made with, from its log's ``scenario_json`` (log.npz arrays
+    as a dict). Raises ConfigError if the log has none or it does not parse."""
+    import json
+
+    if "scenario_json" not in log:
+        raise ConfigError("log.npz has no scenario_json: it was not written by mjswarm run")
+    try:
+        d = json.loads(str(log["scenario_json"]))
+    except ValueError as exc:
+        raise ConfigError(f"log.npz: scenario_json is not valid JSON: {exc}") from None
+    return scenario_from_dict(d, "log.npz")
+
+
 def list_scenarios() -> list[str]:
     """Names of the built-in scenarios (``assets/scenarios/*.toml``), sorted."""
     d = _scenarios_dir()

@@ -26,9 +26,7 @@ killed run still leaves a readable log of what it had.
 """
 from __future__ import annotations
 
-import dataclasses
 import json
-import math
 import os
 import time
 from dataclasses import dataclass

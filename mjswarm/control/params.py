@@ -5,7 +5,7 @@ paper's text; the code's value is reachable by setting the field (see docs/paper
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from ..errors import ConfigError, require_choice, require_length, require_positive, require_finite
 

@@ -122,7 +122,7 @@ class Dynamics:
     def step(self, n: int = 1) -> None:
         """Advance n physics steps under the held command; MuJoCo warnings raise
         :class:`SimulationError` with the simulated time."""
-        model, data, world = self.model, self.data, self.world
+        data, world = self.data, self.world
         for k in range(int(n)):
             self._apply()
             if self._moving:

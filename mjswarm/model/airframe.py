@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..errors import ConfigError, require_finite, require_positive, require_length
+from ..errors import ConfigError, require_positive, require_length
 
 GRAVITY = 9.81  # m/s^2, the paper's g (MuJoCo's default gravity is set to match)
 
