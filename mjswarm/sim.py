@@ -282,7 +282,7 @@ def run(scenario: "Scenario | str | os.PathLike", dynamics: str = "full", out_di
                 v = dyn.velocities()
                 if has_obs:
                     op = world.obstacle_positions(t)
-                    ov = np.array([o.velocity_at(t) for o in sc.obstacles], f64)
+                    ov = world.obstacle_velocities(t)
                 else:
                     op = ov = np.zeros((0, 3))
                 c = ctrl.compute(t, p, v, op, ov)

@@ -126,6 +126,12 @@ class World:
         dt = np.maximum(float(t) - self._obs_start, 0.0)
         return self._obs_center + dt[:, None] * self._obs_vel
 
+    def obstacle_velocities(self, t: float) -> np.ndarray:
+        """(K, 3) obstacle velocities at time t (ObstacleSpec.velocity_at, vectorised)."""
+        if not self.obstacles:
+            return np.zeros((0, 3))
+        return np.where((float(t) >= self._obs_start)[:, None], self._obs_vel, 0.0)
+
     def set_obstacles(self, data: mujoco.MjData, t: float) -> None:
         """Write ``mocap_pos`` of the moving obstacles for time t (no-op without any)."""
         mov = self._mov
